@@ -31,7 +31,7 @@ def main(smoke: bool):
     print(f"{'case':<36} {'n_dof':>6} {'steps':>6} {'wall s':>7} {'steps/s':>8} {'vs limit':>9} {'vs rebuild':>10} {'peak MB':>8}")
     for name, case in cases():
         if smoke:
-            case = case.replace(solver=ttbi.Solver(approach_m=0.5, departure_m=0.0, dt_s=4e-3))
+            case = case.replace(solver=ttbi.Solver(approach_m=0.5, departure_m=0.0, dt_s=2e-3))
         reps = 1 if smoke else 3
         best = float("inf")
         for _ in range(reps):

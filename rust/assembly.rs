@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use crate::beam;
 use crate::error::{Result, TtbiError};
 use crate::layout::{DeckLayout, Layout};
-use crate::spec::ModelSpec;
+use crate::spec::{DampingFit, ModelSpec};
 
 /// Compressed sparse column matrix (symmetric matrices stored in full) for matvecs.
 #[derive(Debug, Clone)]
@@ -131,8 +131,9 @@ pub fn rayleigh(zeta: f64, w1: f64, w2: f64) -> (f64, f64) {
     (2.0 * zeta * w1 * w2 / (w1 + w2), 2.0 * zeta / (w1 + w2))
 }
 
-/// The two lowest circular frequencies (rad/s) of a bare deck on its own supports.
-pub fn deck_frequencies(dk: &DeckLayout) -> Result<(f64, f64)> {
+/// The two lowest circular frequencies (rad/s) of a bare deck on its own supports, with mass
+/// per length `mu` (kg/m).
+pub fn deck_frequencies(dk: &DeckLayout, mu: f64) -> Result<(f64, f64)> {
     // Local numbering: node k → (w: 2k, θ: 2k+1); rigid supports removed afterwards.
     let nn = dk.nodes_x.len();
     let n = 2 * nn;
@@ -141,7 +142,7 @@ pub fn deck_frequencies(dk: &DeckLayout) -> Result<(f64, f64)> {
     for e in 0..dk.n_elements() {
         let l = dk.nodes_x[e + 1] - dk.nodes_x[e];
         let ke = beam::stiffness(dk.ei, l);
-        let me = beam::consistent_mass(dk.mu, l);
+        let me = beam::consistent_mass(mu, l);
         for a in 0..4 {
             for b in 0..4 {
                 k[(2 * e + a, 2 * e + b)] += ke[a][b];
@@ -182,18 +183,39 @@ pub struct Infrastructure {
     pub rail_rayleigh: (f64, f64),
 }
 
+/// Which parts of the infrastructure to assemble.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Parts {
+    /// Decks and their supports only (the bare bridge).
+    Decks,
+    /// Decks, rail and every support chain (what the time loop runs on).
+    All,
+}
+
 pub fn assemble(spec: &ModelSpec, lay: &Layout) -> Result<Infrastructure> {
+    assemble_parts(spec, lay, Parts::All)
+}
+
+pub fn assemble_parts(spec: &ModelSpec, lay: &Layout, parts: Parts) -> Result<Infrastructure> {
     let n = lay.n_dof;
     let mut tk: Vec<(usize, usize, f64)> = Vec::new();
     let mut tm: Vec<(usize, usize, f64)> = Vec::new();
     let mut tc: Vec<(usize, usize, f64)> = Vec::new();
 
     let mut deck_omegas = Vec::new();
+    let mut fit_omegas = Vec::new();
     let mut deck_rayleigh = Vec::new();
     for (d, dk) in lay.decks.iter().enumerate() {
-        let om = deck_frequencies(dk)?;
+        // The Rayleigh fit uses the deck's first two frequencies, with or without the track
+        // mass smeared on it (DampingFit); the frequencies reported are the model's.
+        let om_model = deck_frequencies(dk, dk.mu)?;
+        let om = match spec.decks[d].damping_fit {
+            DampingFit::WithTrackMass => om_model,
+            DampingFit::BareGirder => deck_frequencies(dk, dk.mu_girder)?,
+        };
         let (a, b) = rayleigh(spec.decks[d].damping_ratio, om.0, om.1);
-        deck_omegas.push(om);
+        deck_omegas.push(om_model);
+        fit_omegas.push(om);
         deck_rayleigh.push((a, b));
         for e in 0..dk.n_elements() {
             let l = dk.nodes_x[e + 1] - dk.nodes_x[e];
@@ -208,13 +230,15 @@ pub fn assemble(spec: &ModelSpec, lay: &Layout) -> Result<Infrastructure> {
         }
     }
     let t = &spec.track;
-    let (w1, w2) = deck_omegas[0];
+    // The rail's Rayleigh damping uses the first deck's two reference frequencies (TTB-2D).
+    let (w1, w2) = fit_omegas[0];
     let rail_rayleigh = rayleigh(t.rail_damping_ratio, w1, w2);
-    if t.has_rail {
+    if t.has_rail() && parts == Parts::All {
         let ei = t.rail_E_Pa * t.rail_I_m4;
-        let ke = beam::stiffness(ei, lay.rail_h);
-        let me = beam::consistent_mass(t.rail_mass_per_length_kg_per_m, lay.rail_h);
-        for e in 0..lay.rail_nodes - 1 {
+        for e in 0..lay.rail_nodes_x.len() - 1 {
+            let h = lay.rail_nodes_x[e + 1] - lay.rail_nodes_x[e];
+            let ke = beam::stiffness(ei, h);
+            let me = beam::consistent_mass(t.rail_mass_per_length_kg_per_m, h);
             let dofs = [Some(lay.rail_w[e]), Some(lay.rail_t[e]), Some(lay.rail_w[e + 1]), Some(lay.rail_t[e + 1])];
             scatter(&dofs, &ke, &me, rail_rayleigh.0, rail_rayleigh.1, &mut tk, &mut tm, &mut tc);
         }
@@ -296,9 +320,9 @@ mod tests {
         let nn = nodes.len();
         let dk = DeckLayout {
             x_start: 0.0, nodes_x: nodes, w_dof: vec![None; nn], t_dof: vec![0; nn],
-            supports: vec![(0, None, 0.0), (nn - 1, None, 0.0)], ei: 3.45e10 * 1.22126, mu: 11634.0,
+            supports: vec![(0, None, 0.0), (nn - 1, None, 0.0)], ei: 3.45e10 * 1.22126, mu: 11634.0, mu_girder: 11634.0,
         };
-        let (w1, w2) = deck_frequencies(&dk).unwrap();
+        let (w1, w2) = deck_frequencies(&dk, dk.mu).unwrap();
         let c = (dk.ei / dk.mu).sqrt();
         let e1 = (std::f64::consts::PI / l).powi(2) * c;
         let e2 = (2.0 * std::f64::consts::PI / l).powi(2) * c;

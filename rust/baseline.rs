@@ -60,7 +60,7 @@ pub fn rebuild_step_seconds(model: &Model, steps: usize) -> f64 {
         }
         let mut f = [(0usize, 0.0f64); 4];
         for (ci, &w) in model.contact_wheels.iter().enumerate() {
-            let kc = model.spec.solver.contact_stiffness_N_per_m[ci];
+            let kc = model.law.stiffness[ci];
             let zw = n + model.wheels[w].z_dof.unwrap();
             let m = model.layout.surface_functional(model.wheel_x(w, t), &mut f);
             trip.push((zw, zw, kc));

@@ -25,7 +25,10 @@ pub struct DeckLayout {
     /// (node index, vertical stiffness or None = rigid, rotational stiffness)
     pub supports: Vec<(usize, Option<f64>, f64)>,
     pub ei: f64,
+    /// Mass per length in the model (girder + any track mass smeared on it), kg/m.
     pub mu: f64,
+    /// The girder's own mass per length, kg/m.
+    pub mu_girder: f64,
 }
 
 impl DeckLayout {
@@ -49,13 +52,24 @@ pub struct Sleeper {
     pub deck: Option<usize>,
 }
 
+/// What a DOF is (for mode shapes and descriptions).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DofKind {
+    RailW,
+    RailT,
+    /// The mass below layer j of a sleeper's chain (0 = sleeper).
+    Layer(usize),
+    DeckW(usize),
+    DeckT(usize),
+}
+
 #[derive(Debug, Clone)]
 pub struct Layout {
     pub n_dof: usize,
     pub dof_x: Vec<f64>,
-    pub rail_x0: f64,
-    pub rail_h: f64,
-    pub rail_nodes: usize,
+    pub dof_kind: Vec<DofKind>,
+    /// Rail node positions (m): every sleeper and the nodes between (empty for track "none").
+    pub rail_nodes_x: Vec<f64>,
     pub rail_w: Vec<usize>,
     pub rail_t: Vec<usize>,
     pub sleepers: Vec<Sleeper>,
@@ -68,11 +82,54 @@ pub struct Layout {
     pub travel_m: f64,
 }
 
-fn sleeper_grid(x_min: f64, x_max: f64, ls: f64) -> Vec<f64> {
-    // Sleepers at (k + 1/2) L_S from the first deck's start, so none sits on a deck support.
-    let k0 = (x_min / ls - 0.5).floor() as i64;
-    let k1 = (x_max / ls - 0.5).ceil() as i64;
-    (k0..=k1).map(|k| (k as f64 + 0.5) * ls).collect()
+/// Breakpoints closer than this fraction of the target element length are merged: a node a
+/// hair away from another would make a tiny, badly conditioned element.
+const MERGE_FRACTION: f64 = 0.01;
+
+/// Sleeper positions (m from the first deck's start) covering [x_min, x_max]: on every deck at
+/// `offset + k L_S` from its left support; on the approach embankment continuing the first
+/// deck's grid backwards, after the bridge the last deck's grid forwards. Sleepers of two decks
+/// closer than `MERGE_FRACTION` of a rail element at a joint become one.
+fn sleeper_positions(x_min: f64, x_max: f64, ls: f64, offset: f64, decks: &[(f64, f64)], merge: f64) -> Vec<f64> {
+    let mut xs = Vec::new();
+    let (x0, _) = decks[0];
+    let mut k = 1.0;
+    while x0 + offset - k * ls >= x_min - ls {
+        xs.push(x0 + offset - k * ls);
+        k += 1.0;
+    }
+    xs.reverse();
+    let mut last = f64::NEG_INFINITY;
+    for &(xd, len) in decks {
+        let mut k = 0.0;
+        while offset + k * ls <= len + merge {
+            let x = xd + offset + k * ls;
+            if x - last > merge { xs.push(x); last = x; }
+            k += 1.0;
+        }
+    }
+    let mut x = last + ls;
+    while x <= x_max + ls {
+        xs.push(x);
+        x += ls;
+    }
+    xs
+}
+
+/// Sorted breakpoints with those closer than `tol` to an earlier kept one dropped; `fixed`
+/// points (supports, deck ends) are always kept and win over nearby ones.
+fn merge_points(fixed: &[f64], other: &[f64], tol: f64) -> Vec<f64> {
+    let mut f: Vec<f64> = fixed.to_vec();
+    f.sort_by(|a, b| a.total_cmp(b));
+    f.dedup_by(|a, b| (*a - *b).abs() <= tol);
+    let mut out = f.clone();
+    for &x in other {
+        let near_fixed = f.iter().any(|&y| (x - y).abs() <= tol);
+        if !near_fixed { out.push(x); }
+    }
+    out.sort_by(|a, b| a.total_cmp(b));
+    out.dedup_by(|a, b| (*a - *b).abs() <= tol);
+    out
 }
 
 impl Layout {
@@ -97,72 +154,88 @@ impl Layout {
         let x_min = front_axle_x0 - extent - t.extension_m;
         let x_max = front_end + extra + t.extension_m;
 
-        let sleepers_x = sleeper_grid(x_min, x_max, ls);
+        let mut deck_spans = Vec::new();
+        let mut xd = 0.0;
+        for ds in &spec.decks { deck_spans.push((xd, ds.length_m)); xd += ds.length_m; }
+        let rail_target = ls / t.rail_elements_per_sleeper.max(1) as f64;
+        let sleepers_x = if t.has_rail() {
+            sleeper_positions(x_min, x_max, ls, t.sleeper_offset(), &deck_spans, MERGE_FRACTION * rail_target)
+        } else {
+            Vec::new()
+        };
 
-        // Decks: node positions (relative to each deck's start).
+        // Decks: node positions (relative to each deck's start). Supports and deck ends are
+        // kept exactly; sleepers and recorded sections closer than MERGE_FRACTION of an element
+        // to a kept node share it (a section between nodes is read through the shape functions).
         let mut deck_nodes = Vec::new();
-        let mut x_start = 0.0;
         for (d, ds) in spec.decks.iter().enumerate() {
-            let len = ds.length_m;
-            let mut bps: Vec<f64> = vec![0.0, len];
-            for s in &ds.supports { bps.push(s.x_m.clamp(0.0, len)); }
-            // Recorded sections are nodes, so recorded values are nodal (exact for point loads).
-            for &xs in &spec.output.sections_m {
-                let r = xs - x_start;
-                if r > 1e-9 && r < len - 1e-9 { bps.push(r); }
-            }
+            let (x_start, len) = deck_spans[d];
+            let target = ls / ds.elements_per_sleeper as f64;
+            let tol = MERGE_FRACTION * target;
+            let mut fixed: Vec<f64> = vec![0.0, len];
+            for s in &ds.supports { fixed.push(s.x_m.clamp(0.0, len)); }
+            let mut other = Vec::new();
             for &xs in &sleepers_x {
                 let r = xs - x_start;
-                if r > 1e-9 && r < len - 1e-9 { bps.push(r); }
+                if r > 0.0 && r < len { other.push(r); }
             }
-            bps.sort_by(|a, b| a.partial_cmp(b).unwrap());
-            bps.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-            let target = ls / ds.elements_per_sleeper as f64;
+            for &xs in &spec.output.sections_m {
+                let r = xs - x_start;
+                if r > 0.0 && r < len { other.push(r); }
+            }
+            let bps = merge_points(&fixed, &other, tol);
             let mut nodes = vec![0.0];
             for w in bps.windows(2) {
                 let n = (((w[1] - w[0]) / target) - 1e-6).ceil().max(1.0) as usize;
                 for k in 1..=n { nodes.push(w[0] + (w[1] - w[0]) * k as f64 / n as f64); }
             }
-            let n_supports_vertical = ds.supports.len();
-            if n_supports_vertical < 2 && ds.supports.iter().all(|s| s.rotational_stiffness_Nm_per_rad == 0.0) {
+            if ds.supports.len() < 2 && ds.supports.iter().all(|s| s.rotational_stiffness_Nm_per_rad == 0.0) {
                 return invalid(format!("decks[{d}].supports: a deck on a single support without rotational stiffness is a mechanism"));
             }
             deck_nodes.push((x_start, nodes));
-            x_start += len;
+        }
+        let nearest = |nodes: &[f64], r: f64, tol: f64| -> Option<usize> {
+            let k = nodes.partition_point(|&xn| xn < r);
+            [k.saturating_sub(1), k.min(nodes.len() - 1)].into_iter().filter(|&i| (nodes[i] - r).abs() <= tol)
+                .min_by(|&a, &b| (nodes[a] - r).abs().total_cmp(&(nodes[b] - r).abs()))
+        };
+
+        // Rail nodes: every sleeper, and rail_elements_per_sleeper equal elements between two.
+        let mut rail_nodes_x = Vec::new();
+        let mut sleeper_rail_node = Vec::new();
+        if t.has_rail() {
+            let ne = t.rail_elements_per_sleeper;
+            for (i, &xs) in sleepers_x.iter().enumerate() {
+                sleeper_rail_node.push(rail_nodes_x.len());
+                rail_nodes_x.push(xs);
+                if let Some(&xn) = sleepers_x.get(i + 1) {
+                    for k in 1..ne { rail_nodes_x.push(xs + (xn - xs) * k as f64 / ne as f64); }
+                }
+            }
         }
 
         // DOF keys (x, level, id) sorted along x.
         #[derive(Clone, Copy)]
         enum Key { RailW(usize), RailT(usize), Layer(usize, usize), DeckW(usize, usize), DeckT(usize, usize) }
         let mut keys: Vec<(f64, u8, Key)> = Vec::new();
-        let (rail_x0, rail_h, rail_nodes) = if t.has_rail {
-            let ne = t.rail_elements_per_sleeper;
-            let h = ls / ne as f64;
-            let n = (sleepers_x.len() - 1) * ne + 1;
-            for i in 0..n {
-                let x = sleepers_x[0] + i as f64 * h;
-                keys.push((x, 0, Key::RailW(i)));
-                keys.push((x, 1, Key::RailT(i)));
-            }
-            (sleepers_x[0], h, n)
-        } else {
-            (0.0, 0.0, 0)
-        };
-        // Which deck (if any) each sleeper stands on, and its chain.
+        for (i, &x) in rail_nodes_x.iter().enumerate() {
+            keys.push((x, 0, Key::RailW(i)));
+            keys.push((x, 1, Key::RailT(i)));
+        }
+        let rail_nodes = rail_nodes_x.len();
+        // Which deck node (if any) each sleeper's chain ends on, and its chain.
         let mut sleeper_specs: Vec<(f64, Option<(usize, usize)>, Vec<LayerSpec>)> = Vec::new();
-        if t.has_rail {
-            for &xs in &sleepers_x {
-                let mut on = None;
-                for (d, (xd, nodes)) in deck_nodes.iter().enumerate() {
-                    let r = xs - xd;
-                    if r >= -1e-9 && r <= nodes.last().unwrap() + 1e-9 {
-                        let k = nodes.iter().position(|&xn| (xn - r).abs() < 1e-7);
-                        if let Some(k) = k { on = Some((d, k)); break; }
-                    }
+        for &xs in &sleepers_x {
+            let mut on = None;
+            for (d, (xd, nodes)) in deck_nodes.iter().enumerate() {
+                let r = xs - xd;
+                let tol = MERGE_FRACTION * ls / spec.decks[d].elements_per_sleeper as f64;
+                if r >= -tol && r <= nodes.last().unwrap() + tol {
+                    if let Some(k) = nearest(nodes, r, tol) { on = Some((d, k)); break; }
                 }
-                let chain = if on.is_some() { t.bridge_chain.clone() } else { t.embankment_chain.clone() };
-                sleeper_specs.push((xs, on, chain));
             }
+            let chain = if on.is_some() { t.bridge_chain() } else { t.embankment_chain() };
+            sleeper_specs.push((xs, on, chain));
         }
         for (s, (xs, _, chain)) in sleeper_specs.iter().enumerate() {
             for (j, l) in chain.iter().enumerate() {
@@ -172,15 +245,16 @@ impl Layout {
         for (d, (xd, nodes)) in deck_nodes.iter().enumerate() {
             let ds = &spec.decks[d];
             for (k, &xn) in nodes.iter().enumerate() {
-                let rigid = ds.supports.iter().any(|s| (s.x_m - xn).abs() < 1e-7 && s.vertical_stiffness_N_per_m.is_none());
+                let rigid = ds.supports.iter().any(|s| (s.x_m.clamp(0.0, ds.length_m) - xn).abs() < 1e-9 && s.vertical_stiffness_N_per_m.is_none());
                 if !rigid { keys.push((xd + xn, 20, Key::DeckW(d, k))); }
                 keys.push((xd + xn, 21, Key::DeckT(d, k)));
             }
         }
-        keys.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap().then(a.1.cmp(&b.1)));
+        keys.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
 
         let n_dof = keys.len();
         let mut dof_x = vec![0.0; n_dof];
+        let mut dof_kind = vec![DofKind::RailW; n_dof];
         let mut rail_w = vec![usize::MAX; rail_nodes];
         let mut rail_t = vec![usize::MAX; rail_nodes];
         let mut layer_dof: Vec<Vec<Option<usize>>> = sleeper_specs.iter().map(|(_, _, c)| vec![None; c.len()]).collect();
@@ -188,20 +262,21 @@ impl Layout {
         let mut deck_t: Vec<Vec<usize>> = deck_nodes.iter().map(|(_, n)| vec![usize::MAX; n.len()]).collect();
         for (i, (x, _, k)) in keys.iter().enumerate() {
             dof_x[i] = *x;
-            match *k {
-                Key::RailW(n) => rail_w[n] = i,
-                Key::RailT(n) => rail_t[n] = i,
-                Key::Layer(s, j) => layer_dof[s][j] = Some(i),
-                Key::DeckW(d, n) => deck_w[d][n] = Some(i),
-                Key::DeckT(d, n) => deck_t[d][n] = i,
-            }
+            dof_kind[i] = match *k {
+                Key::RailW(n) => { rail_w[n] = i; DofKind::RailW }
+                Key::RailT(n) => { rail_t[n] = i; DofKind::RailT }
+                Key::Layer(s, j) => { layer_dof[s][j] = Some(i); DofKind::Layer(j) }
+                Key::DeckW(d, n) => { deck_w[d][n] = Some(i); DofKind::DeckW(d) }
+                Key::DeckT(d, n) => { deck_t[d][n] = i; DofKind::DeckT(d) }
+            };
         }
 
+        let added = t.deck_added_mass_kg_per_m();
         let mut decks = Vec::new();
         for (d, (xd, nodes)) in deck_nodes.into_iter().enumerate() {
             let ds = &spec.decks[d];
             let supports = ds.supports.iter().map(|s| {
-                let k = nodes.iter().position(|&xn| (xn - s.x_m).abs() < 1e-7).unwrap();
+                let k = nodes.iter().position(|&xn| (xn - s.x_m.clamp(0.0, ds.length_m)).abs() < 1e-9).unwrap();
                 (k, s.vertical_stiffness_N_per_m, s.rotational_stiffness_Nm_per_rad)
             }).collect();
             decks.push(DeckLayout {
@@ -211,20 +286,20 @@ impl Layout {
                 t_dof: deck_t[d].clone(),
                 supports,
                 ei: ds.E_Pa * ds.I_m4,
-                mu: ds.mass_per_length_kg_per_m + t.deck_added_mass_kg_per_m,
+                mu: ds.mass_per_length_kg_per_m + added,
+                mu_girder: ds.mass_per_length_kg_per_m,
             });
         }
 
         let sleepers: Vec<Sleeper> = sleeper_specs.into_iter().enumerate().map(|(s, (xs, on, chain))| {
-            let rail_node = ((xs - rail_x0) / rail_h).round() as usize;
             let foundation = on.and_then(|(d, k)| decks[d].w_dof[k]);
-            Sleeper { x: xs, rail_w: rail_w[rail_node], layers: chain, layer_dofs: layer_dof[s].clone(), foundation, deck: on.map(|(d, _)| d) }
+            Sleeper { x: xs, rail_w: rail_w[sleeper_rail_node[s]], layers: chain, layer_dofs: layer_dof[s].clone(), foundation, deck: on.map(|(d, _)| d) }
         }).collect();
 
-        let surface = if t.has_rail {
+        let surface = if t.has_rail() {
             (0..rail_nodes - 1).map(|e| SurfaceElement {
-                x0: rail_x0 + e as f64 * rail_h,
-                length: rail_h,
+                x0: rail_nodes_x[e],
+                length: rail_nodes_x[e + 1] - rail_nodes_x[e],
                 dofs: [Some(rail_w[e]), Some(rail_t[e]), Some(rail_w[e + 1]), Some(rail_t[e + 1])],
             }).collect()
         } else {
@@ -237,7 +312,7 @@ impl Layout {
             s
         };
 
-        Ok(Layout { n_dof, dof_x, rail_x0, rail_h, rail_nodes, rail_w, rail_t, sleepers, decks, surface, front_axle_x0, axle_offsets, travel_m })
+        Ok(Layout { n_dof, dof_x, dof_kind, rail_nodes_x, rail_w, rail_t, sleepers, decks, surface, front_axle_x0, axle_offsets, travel_m })
     }
 
     /// The running-surface displacement at x as a functional: Σ N_i u[dof_i].

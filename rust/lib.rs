@@ -15,6 +15,7 @@ pub mod layout;
 pub mod model;
 pub mod newmark;
 pub mod recorder;
+pub mod resolve;
 pub mod sparse;
 pub mod spec;
 pub mod statics;

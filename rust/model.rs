@@ -2,8 +2,8 @@
 use nalgebra::DVector;
 
 use crate::assembly::{assemble, Infrastructure};
-use crate::contact::Law;
-use crate::error::Result;
+use crate::contact::{hertz_coefficient, Law};
+use crate::error::{invalid, Result};
 use crate::irregularity::Profile;
 use crate::layout::Layout;
 use crate::spec::{ModelSpec, VehicleSpec};
@@ -23,6 +23,14 @@ pub struct Wheel {
     pub vehicle: usize,
 }
 
+/// Half the machine's memory (bytes), the cap on recorded histories; 8 GB if unknown.
+fn memory_cap_bytes() -> f64 {
+    let total_kb = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
+        s.lines().find(|l| l.starts_with("MemTotal:")).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<f64>().ok())
+    });
+    total_kb.map(|kb| 0.5 * kb * 1024.0).unwrap_or(8e9)
+}
+
 pub struct Model {
     pub spec: ModelSpec,
     pub layout: Layout,
@@ -37,6 +45,28 @@ pub struct Model {
     pub law: Law,
     pub profile: Profile,
     pub n_steps: usize,
+    /// Static load (N) of every wheel on a rigid rail: the reactions of each vehicle with its
+    /// wheels held (prescribed loads for moving forces).
+    pub static_wheel_loads: Vec<f64>,
+    /// The x range (m) every wheel covers during the run, with one step of margin each side
+    /// (the quasi-static start looks half a step back): irregularity samples must cover it.
+    pub wheel_travel_m: (f64, f64),
+    /// Estimated bytes of the recorded histories.
+    pub record_bytes: usize,
+}
+
+/// Static reaction (N, upward on the vehicle) at each wheel DOF of a vehicle resting on rigid
+/// wheels: solve K_ff z_f = F_f for the free DOFs, then R_w = −(F_w − K_wf z_f).
+fn wheel_reactions(vm: &VehicleModel) -> Vec<f64> {
+    let n = vm.n_dof();
+    let free: Vec<usize> = (0..n).filter(|i| !vm.wheel_dofs.contains(i)).collect();
+    let kff = nalgebra::DMatrix::from_fn(free.len(), free.len(), |i, j| vm.k[(free[i], free[j])]);
+    let ff = DVector::from_fn(free.len(), |i, _| vm.f_gravity[free[i]]);
+    let zf = if free.is_empty() { DVector::zeros(0) } else { kff.lu().solve(&ff).unwrap_or_else(|| DVector::zeros(free.len())) };
+    vm.wheel_dofs.iter().map(|&w| {
+        let kz: f64 = free.iter().enumerate().map(|(i, &f)| vm.k[(w, f)] * zf[i]).sum();
+        -(vm.f_gravity[w] - kz)
+    }).collect()
 }
 
 impl Model {
@@ -67,15 +97,58 @@ impl Model {
             n_z += vm.n_dof();
             vehicles.push(vm);
         }
-        let law = Law { kind: spec.solver.contact, hertz: spec.solver.hertz_coefficient_N_per_m1_5, stiffness: spec.solver.contact_stiffness_N_per_m.clone() };
-        let profile = Profile::new(&spec.irregularity.x_m, &spec.irregularity.r_m);
-        let duration = layout.travel_m / spec.speed_mps + spec.solver.free_vibration_s;
-        let n_steps = (duration / spec.solver.dt_s - 1e-9).ceil() as usize;
-        let x_last = layout.front_axle_x0 + spec.speed_mps * n_steps as f64 * spec.solver.dt_s;
+        // Static wheel loads, in wheel order.
+        let mut static_wheel_loads = Vec::with_capacity(wheels.len());
+        for (iv, vm) in vehicles.iter().enumerate() {
+            if let VehicleSpec::MovingForce { axle_loads_N, .. } = &spec.vehicles[iv] {
+                static_wheel_loads.extend_from_slice(axle_loads_N);
+            } else {
+                static_wheel_loads.extend(wheel_reactions(vm));
+            }
+        }
+        // The Hertz coefficient is computed here only (contact::hertz_coefficient). Linear and
+        // bonded laws use the given stiffness, or the Hertz tangent 1.5 C_H^(2/3) Q^(1/3) at
+        // each wheel's static load Q; for Hertz that tangent only starts the static Newton.
+        let c_h = hertz_coefficient(spec.solver.wheel_radius_m);
+        let stiffness: Vec<f64> = contact_wheels.iter().map(|&w| match spec.solver.contact_stiffness_N_per_m {
+            Some(k) => k,
+            None => 1.5 * c_h.powf(2.0 / 3.0) * static_wheel_loads[w].max(1.0).powf(1.0 / 3.0),
+        }).collect();
+        let law = Law { kind: spec.solver.contact, hertz: c_h, stiffness };
+        let profile = Profile::new(&spec.irregularity.x_m, &spec.irregularity.r_m, &spec.irregularity.slope);
+        let s = &spec.solver;
+        let v = spec.speed_mps;
+        let duration = layout.travel_m / v + s.free_vibration_s;
+
+        // Guards before any work: resolution of the deck's first mode and of the rail mesh,
+        // then the size of the run.
+        let (w1, _) = infra.deck_omegas.iter().cloned().fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+        let period = 2.0 * std::f64::consts::PI / w1;
+        let h_min = layout.surface.iter().map(|e| e.length).fold(f64::INFINITY, f64::min);
+        let n_min = s.min_steps_per_deck_period;
+        if (n_min > 0.0 && s.dt_s > period / n_min) || v * s.dt_s > h_min {
+            return invalid(format!(
+                "solver.dt_s = {} s is too large: it must resolve the first deck mode ({:.3} Hz) with >= {n_min} steps per period (dt_s <= {:.3e} s; solver.min_steps_per_deck_period) and keep the travel per step at speed {:.3} m/s within one running-surface element ({:.4} m, dt_s <= {:.3e} s)",
+                s.dt_s, 1.0 / period, if n_min > 0.0 { period / n_min } else { f64::INFINITY }, v, h_min, h_min / v));
+        }
+        let steps_f = (duration / s.dt_s - 1e-9).ceil();
+        let n_rec_f = steps_f / s.record_every as f64 + 1.0;
+        let per_record = 8.0 * (1.0 + 4.0 * wheels.len() as f64 + 5.0 * spec.output.sections_m.len() as f64 + 3.0 * n_z as f64
+            + if spec.output.full_field { 2.0 * layout.n_dof as f64 } else { 0.0 });
+        let bytes_f = n_rec_f * per_record;
+        let mem_cap = memory_cap_bytes();
+        if steps_f > s.max_steps as f64 || bytes_f > mem_cap {
+            return invalid(format!(
+                "the run is too large: {steps_f:.3e} steps of dt_s = {} s over {duration:.2} s, {} DOFs, about {:.2} GB of recorded histories (estimate ~{:.0} s); limits: solver.max_steps = {} and half the machine's memory ({:.1} GB). Check solver.dt_s and train.speed_kmh; raise solver.max_steps, or record fewer samples (solver.record_every, output.full_field = false), to run it anyway",
+                s.dt_s, layout.n_dof, bytes_f / 1e9, steps_f * layout.n_dof as f64 * 25e-9, s.max_steps, mem_cap / 1e9));
+        }
+        let n_steps = steps_f as usize;
+        let x_last = layout.front_axle_x0 + v * n_steps as f64 * s.dt_s;
         let rear = layout.axle_offsets.iter().cloned().fold(0.0, f64::max);
         // The quasi-static start looks half a step behind the start position.
-        profile.check_covers(layout.front_axle_x0 - rear - spec.speed_mps * spec.solver.dt_s, x_last)?;
-        Ok(Model { spec, layout, infra, vehicles, z_start, n_z, wheels, contact_wheels, law, profile, n_steps })
+        let wheel_travel_m = (layout.front_axle_x0 - rear - v * s.dt_s, x_last + v * s.dt_s);
+        profile.check_covers(wheel_travel_m.0, wheel_travel_m.1)?;
+        Ok(Model { spec, layout, infra, vehicles, z_start, n_z, wheels, contact_wheels, law, profile, n_steps, static_wheel_loads, wheel_travel_m, record_bytes: bytes_f as usize })
     }
 
     pub fn n_dof(&self) -> usize { self.layout.n_dof }

@@ -141,11 +141,100 @@ fn timing_references(py: Python<'_>, spec_json: String, solve_reps: usize, rebui
     }
 }
 
+fn core_panic(panic: Box<dyn std::any::Any + Send>) -> PyErr {
+    let msg = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_else(|| "unknown".into());
+    PyRuntimeError::new_err(format!("internal error in the ttbi core (please report): {msg}"))
+}
+
+/// Build the model of `spec_json` (no time stepping) with the GIL released; panics are caught.
+fn with_model<T: Send>(py: Python<'_>, spec_json: String, f: impl FnOnce(&crate::Model) -> crate::Result<T> + Send) -> PyResult<T> {
+    let res = py.detach(move || catch_unwind(AssertUnwindSafe(|| -> crate::Result<T> {
+        let model = crate::Model::build(crate::ModelSpec::from_json(&spec_json)?)?;
+        f(&model)
+    })));
+    match res {
+        Ok(r) => r.map_err(to_py_err),
+        Err(p) => Err(core_panic(p)),
+    }
+}
+
+/// The resolved model's facts as JSON text (see rust/resolve.rs): wheel positions and static
+/// loads, the Hertz coefficient and contact stiffnesses, support chains, sleepers, decks and
+/// their frequencies, the run's size. Validates the spec and applies the size guards.
+#[pyfunction]
+fn resolve(py: Python<'_>, spec_json: String) -> PyResult<String> {
+    let r = with_model(py, spec_json, |m| Ok(crate::resolve::resolve(m)))?;
+    serde_json::to_string(&r).map_err(|e| PyRuntimeError::new_err(format!("internal error serializing the resolved model: {e}")))
+}
+
+/// Assembled infrastructure matrices of the model of `spec_json`: `system` = "coupled" (rail,
+/// support chains and decks: what the time loop integrates) or "bridge" (the bare decks on
+/// their supports). Returns a dict with "M", "K", "C" as (data, indices, indptr) of CSC
+/// matrices over the system's DOFs, "dof_x" (m) and "dof_kind" (e.g. "deck0_w", "rail_w").
+#[pyfunction]
+#[pyo3(signature = (spec_json, system="coupled"))]
+fn matrices<'py>(py: Python<'py>, spec_json: String, system: &str) -> PyResult<Bound<'py, PyDict>> {
+    let decks_only = match system {
+        "coupled" => false,
+        "bridge" => true,
+        other => return Err(PyValueError::new_err(format!("system = {other:?}: allowed: \"bridge\", \"coupled\""))),
+    };
+    let (mats, x, kinds) = with_model(py, spec_json, move |m| {
+        use crate::layout::DofKind;
+        let parts = if decks_only { crate::assembly::Parts::Decks } else { crate::assembly::Parts::All };
+        let inf = crate::assembly::assemble_parts(&m.spec, &m.layout, parts)?;
+        let keep: Vec<usize> = (0..m.n_dof()).filter(|&i| !decks_only || matches!(m.layout.dof_kind[i], DofKind::DeckW(_) | DofKind::DeckT(_))).collect();
+        let mut new_index = vec![usize::MAX; m.n_dof()];
+        for (k, &i) in keep.iter().enumerate() { new_index[i] = k; }
+        let pick = |a: &crate::assembly::Csc| -> (Vec<f64>, Vec<i64>, Vec<i64>) {
+            let (mut data, mut idx, mut ptr) = (Vec::new(), Vec::new(), vec![0i64]);
+            for &j in &keep {
+                for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+                    let r = new_index[a.row_idx[k]];
+                    if r != usize::MAX { data.push(a.val[k]); idx.push(r as i64); }
+                }
+                ptr.push(data.len() as i64);
+            }
+            (data, idx, ptr)
+        };
+        let mats = [pick(&inf.m), pick(&inf.k), pick(&inf.c)];
+        let x: Vec<f64> = keep.iter().map(|&i| m.layout.dof_x[i]).collect();
+        let kinds: Vec<String> = keep.iter().map(|&i| crate::resolve::dof_kind_name(m.layout.dof_kind[i])).collect();
+        Ok((mats, x, kinds))
+    })?;
+    let d = PyDict::new(py);
+    for (name, (data, idx, ptr)) in ["M", "K", "C"].iter().zip(mats) {
+        d.set_item(*name, (PyArray1::from_vec(py, data), PyArray1::from_vec(py, idx), PyArray1::from_vec(py, ptr)))?;
+    }
+    d.set_item("dof_x", PyArray1::from_vec(py, x))?;
+    d.set_item("dof_kind", kinds)?;
+    Ok(d)
+}
+
+/// None if Newmark's (beta, gamma) are unconditionally stable, else the message (the rule has
+/// one owner: rust/spec.rs).
+#[pyfunction]
+fn newmark_stability_error(beta: f64, gamma: f64) -> Option<String> {
+    crate::spec::newmark_stability(beta, gamma).err().map(|e| match e { TtbiError::InvalidInput(m) => m, other => other.to_string() })
+}
+
+/// Hertz coefficient C_H (N/m^1.5) of a wheelset of wheel radius R (m) (contact.rs).
+#[pyfunction]
+fn hertz_coefficient(wheel_radius_m: f64) -> f64 { crate::contact::hertz_coefficient(wheel_radius_m) }
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(timing_references, m)?)?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
+    m.add_function(wrap_pyfunction!(resolve, m)?)?;
+    m.add_function(wrap_pyfunction!(matrices, m)?)?;
+    m.add_function(wrap_pyfunction!(newmark_stability_error, m)?)?;
+    m.add_function(wrap_pyfunction!(hertz_coefficient, m)?)?;
+    m.add("SPEC_SCHEMA_VERSION", crate::spec::SCHEMA_VERSION)?;
+    m.add("GRAVITY_MPS2", crate::vehicle::GRAVITY)?;
+    m.add("DEFAULT_MIN_STEPS_PER_DECK_PERIOD", crate::spec::DEFAULT_MIN_STEPS_PER_DECK_PERIOD)?;
+    m.add("DEFAULT_MAX_STEPS", crate::spec::DEFAULT_MAX_STEPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,11 +1,19 @@
 //! The resolved model as the core receives it (JSON from the Python layer; all SI units).
 //! Python fills every default; the core validates again so a direct Rust caller is safe too.
+//! Unknown keys are errors (a misspelled key must never fall back to a default silently), the
+//! schema carries a version, and floats are parsed exactly (serde_json `float_roundtrip`).
+//! Irregularity samples arrive as arrays through the bindings, not as JSON lists.
 use serde::Deserialize;
 
 use crate::error::{invalid, Result};
 
+/// Version of this JSON schema; the Python layer reads it from the core (`SPEC_SCHEMA_VERSION`).
+pub const SCHEMA_VERSION: u32 = 2;
+
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ModelSpec {
+    pub schema_version: u32,
     /// Vehicles from the front of the train backwards.
     pub vehicles: Vec<VehicleSpec>,
     pub speed_mps: f64,
@@ -20,7 +28,7 @@ pub struct ModelSpec {
 }
 
 #[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum VehicleSpec {
     /// The 10-DOF car of seed Table 1.
     Car {
@@ -48,39 +56,108 @@ pub enum VehicleSpec {
     /// A rigid mass on one wheel.
     MovingMass { mass_kg: f64, length_m: f64 },
     /// Constant downward axle loads (N) at offsets (m) behind the vehicle front; no interaction.
-    MovingForce { axle_loads_N: Vec<f64>, axle_offsets_m: Vec<f64>, length_m: f64 },
+    /// `length_m`: to the next vehicle's front; default: the last axle's offset.
+    MovingForce { axle_loads_N: Vec<f64>, axle_offsets_m: Vec<f64>, #[serde(default)] length_m: Option<f64> },
 }
 
 /// One layer of a support chain: spring–damper, optionally followed by a lumped mass.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone)]
 pub struct LayerSpec {
+    /// What the layer is ("pad", "ballast", …), for descriptions and sketches.
+    pub name: &'static str,
     pub stiffness_N_per_m: f64,
     pub damping_Ns_per_m: f64,
-    /// Mass below the spring (kg); 0 means the spring ends on the next layer's foundation.
+    /// Mass below the spring (kg); 0 means the spring ends on the foundation.
     pub mass_kg: f64,
+    /// Name of the mass below the spring ("sleeper", "ballast mass"), empty if none.
+    pub mass_name: &'static str,
+}
+
+/// Track type on the bridge. Off the bridge the chain is always the ballasted embankment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackPreset {
+    /// pad → sleeper → ballast → ballast mass → sub-ballast → deck (seed Fig. 2).
+    Ballasted,
+    /// pad → sleeper → under-sleeper pad → deck (seed Fig. 4).
+    Ballastless,
+    /// pad → sleeper → ballast → deck, the ballast mass smeared onto the deck (TTB-2D).
+    BallastMassOnDeck,
+    /// No track: the wheels run on the bridge beam, rigid ground before and after.
+    None,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrackSpec {
-    /// false: the wheels run directly on the bridge beam (track "none").
-    pub has_rail: bool,
+    pub preset: TrackPreset,
     pub rail_E_Pa: f64,
     pub rail_I_m4: f64,
     pub rail_mass_per_length_kg_per_m: f64,
     pub rail_damping_ratio: f64,
     pub rail_elements_per_sleeper: usize,
     pub sleeper_spacing_m: f64,
-    /// Chain under every sleeper off the bridge, rail downwards, ending on rigid ground.
-    pub embankment_chain: Vec<LayerSpec>,
-    /// Chain under every sleeper on a deck, ending on the deck node below.
-    pub bridge_chain: Vec<LayerSpec>,
-    /// Mass per length smeared onto every deck (kg/m), e.g. TTB-2D's ballast mass on deck.
-    pub deck_added_mass_kg_per_m: f64,
+    /// Distance of the first sleeper from each deck's left support (m); `None` = half a
+    /// spacing (no sleeper on a support). TTB-2D's layout is 0 (a sleeper on every support).
+    #[serde(default)]
+    pub sleeper_offset_m: Option<f64>,
+    pub pad_stiffness_N_per_m: f64,
+    pub pad_damping_Ns_per_m: f64,
+    pub sleeper_mass_kg: f64,
+    pub ballast_mass_kg: f64,
+    pub ballast_stiffness_N_per_m: f64,
+    pub ballast_damping_Ns_per_m: f64,
+    pub subballast_stiffness_N_per_m: f64,
+    pub subballast_damping_Ns_per_m: f64,
+    pub under_sleeper_pad_stiffness_N_per_m: f64,
+    pub under_sleeper_pad_damping_Ns_per_m: f64,
     /// Extra track beyond the train at both ends (m).
     pub extension_m: f64,
 }
 
+impl TrackSpec {
+    pub fn has_rail(&self) -> bool { self.preset != TrackPreset::None }
+
+    /// First sleeper's distance from each deck's left support (m).
+    pub fn sleeper_offset(&self) -> f64 { self.sleeper_offset_m.unwrap_or(0.5 * self.sleeper_spacing_m) }
+
+    fn pad(&self) -> LayerSpec {
+        LayerSpec { name: "rail pad", stiffness_N_per_m: self.pad_stiffness_N_per_m, damping_Ns_per_m: self.pad_damping_Ns_per_m, mass_kg: self.sleeper_mass_kg, mass_name: "sleeper" }
+    }
+
+    /// The chain under every sleeper off the bridge, rail downwards, ending on rigid ground
+    /// (seed Fig. 2, TTB-2D).
+    pub fn embankment_chain(&self) -> Vec<LayerSpec> {
+        vec![
+            self.pad(),
+            LayerSpec { name: "ballast", stiffness_N_per_m: self.ballast_stiffness_N_per_m, damping_Ns_per_m: self.ballast_damping_Ns_per_m, mass_kg: self.ballast_mass_kg, mass_name: "ballast mass" },
+            LayerSpec { name: "sub-ballast", stiffness_N_per_m: self.subballast_stiffness_N_per_m, damping_Ns_per_m: self.subballast_damping_Ns_per_m, mass_kg: 0.0, mass_name: "" },
+        ]
+    }
+
+    /// The chain under every sleeper on a deck, ending on the deck node below.
+    pub fn bridge_chain(&self) -> Vec<LayerSpec> {
+        match self.preset {
+            TrackPreset::Ballasted | TrackPreset::None => self.embankment_chain(),
+            TrackPreset::Ballastless => vec![
+                self.pad(),
+                LayerSpec { name: "under-sleeper pad", stiffness_N_per_m: self.under_sleeper_pad_stiffness_N_per_m, damping_Ns_per_m: self.under_sleeper_pad_damping_Ns_per_m, mass_kg: 0.0, mass_name: "" },
+            ],
+            TrackPreset::BallastMassOnDeck => vec![
+                self.pad(),
+                LayerSpec { name: "ballast", stiffness_N_per_m: self.ballast_stiffness_N_per_m, damping_Ns_per_m: self.ballast_damping_Ns_per_m, mass_kg: 0.0, mass_name: "" },
+            ],
+        }
+    }
+
+    /// Mass per length smeared onto every deck (kg/m): TTB-2D's ballast mass on the deck.
+    pub fn deck_added_mass_kg_per_m(&self) -> f64 {
+        if self.preset == TrackPreset::BallastMassOnDeck { self.ballast_mass_kg / self.sleeper_spacing_m } else { 0.0 }
+    }
+}
+
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SupportSpec {
     /// Position from the deck's start (m).
     pub x_m: f64,
@@ -90,21 +167,41 @@ pub struct SupportSpec {
     pub rotational_stiffness_Nm_per_rad: f64,
 }
 
+/// Which mass the deck's Rayleigh damping is fitted with (its first two frequencies).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingFit {
+    /// The girder plus any track mass smeared onto it (ttbi's default).
+    #[default]
+    WithTrackMass,
+    /// The bare girder (TTB-2D).
+    BareGirder,
+}
+
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DeckSpec {
     pub length_m: f64,
     pub E_Pa: f64,
     pub I_m4: f64,
     pub mass_per_length_kg_per_m: f64,
     pub damping_ratio: f64,
+    #[serde(default)]
+    pub damping_fit: DampingFit,
     pub elements_per_sleeper: usize,
     pub supports: Vec<SupportSpec>,
 }
 
+/// Irregularity samples r(x) (m) and, for cubic interpolation, the slope dr/dx at every sample
+/// (piecewise cubic Hermite: pchip and cubic splines are both of this form); without slopes the
+/// samples are joined linearly.
 #[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct IrregularitySpec {
     pub x_m: Vec<f64>,
     pub r_m: Vec<f64>,
+    #[serde(default)]
+    pub slope: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -128,6 +225,7 @@ pub enum InitialState {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SolverSpec {
     #[serde(default)]
     pub initial_state: InitialState,
@@ -137,10 +235,12 @@ pub struct SolverSpec {
     #[serde(default = "default_gamma")]
     pub newmark_gamma: f64,
     pub contact: ContactLaw,
-    /// Hertz coefficient C_H of a wheelset (N/m^1.5): F = C_H δ^1.5.
-    pub hertz_coefficient_N_per_m1_5: f64,
-    /// Linear/bonded contact stiffness of every interacting wheel (N/m), in wheel order.
-    pub contact_stiffness_N_per_m: Vec<f64>,
+    /// Wheel radius (m), for the Hertz coefficient (contact::hertz_coefficient).
+    pub wheel_radius_m: f64,
+    /// Linear/bonded contact stiffness (N/m) of every wheel; `None` = the Hertz tangent
+    /// stiffness at each wheel's static load.
+    #[serde(default)]
+    pub contact_stiffness_N_per_m: Option<f64>,
     pub approach_m: f64,
     pub departure_m: f64,
     #[serde(default)]
@@ -154,6 +254,13 @@ pub struct SolverSpec {
     pub newton_tolerance: f64,
     #[serde(default = "default_newton_iter")]
     pub newton_max_iterations: usize,
+    /// Cap on the number of time steps (a guard against a dt or speed typo).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: usize,
+    /// Fewest time steps per period of the lowest deck mode (0 turns the check off, e.g. for a
+    /// static check on a deliberately rigid deck).
+    #[serde(default = "default_min_steps")]
+    pub min_steps_per_deck_period: f64,
 }
 
 fn default_beta() -> f64 { 0.25 }
@@ -162,11 +269,19 @@ fn default_drop() -> f64 { 1e-13 }
 fn default_one() -> usize { 1 }
 fn default_newton_tol() -> f64 { 1e-10 }
 fn default_newton_iter() -> usize { 60 }
+pub const DEFAULT_MAX_STEPS: usize = 2_000_000;
+fn default_max_steps() -> usize { DEFAULT_MAX_STEPS }
+pub const DEFAULT_MIN_STEPS_PER_DECK_PERIOD: f64 = 20.0;
+fn default_min_steps() -> f64 { DEFAULT_MIN_STEPS_PER_DECK_PERIOD }
 
 #[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Deck sections (m from the first deck's start) recorded every step.
     pub sections_m: Vec<f64>,
+    /// Record the whole infrastructure displacement and velocity field as well.
+    #[serde(default)]
+    pub full_field: bool,
 }
 
 fn positive(name: &str, v: f64) -> Result<()> {
@@ -194,9 +309,8 @@ impl VehicleSpec {
     pub fn length(&self) -> f64 {
         match self {
             VehicleSpec::Car { end_length_m, bogie_distance_m, .. } => 2.0 * end_length_m + bogie_distance_m,
-            VehicleSpec::SprungMass { length_m, .. }
-            | VehicleSpec::MovingMass { length_m, .. }
-            | VehicleSpec::MovingForce { length_m, .. } => *length_m,
+            VehicleSpec::SprungMass { length_m, .. } | VehicleSpec::MovingMass { length_m, .. } => *length_m,
+            VehicleSpec::MovingForce { length_m, axle_offsets_m, .. } => length_m.unwrap_or_else(|| axle_offsets_m.iter().cloned().fold(0.0, f64::max)),
         }
     }
     pub fn interacts(&self) -> bool {
@@ -252,16 +366,31 @@ impl VehicleSpec {
                 for (j, o) in axle_offsets_m.iter().enumerate() {
                     non_negative(&format!("{}[{j}]", p("axle_offsets_m")), *o)?;
                 }
-                non_negative(&p("length_m"), *length_m)?;
+                if let Some(l) = length_m { non_negative(&p("length_m"), *l)?; }
             }
         }
         Ok(())
     }
 }
 
+/// The unconditional stability rule of Newmark-β (one owner: the Python schema asks the core).
+pub fn newmark_stability(beta: f64, gamma: f64) -> Result<()> {
+    positive("solver.newmark_beta", beta)?;
+    positive("solver.newmark_gamma", gamma)?;
+    if gamma < 0.5 || beta < 0.25 * (0.5 + gamma).powi(2) - 1e-12 {
+        return invalid(format!("solver.newmark_beta = {beta}, newmark_gamma = {gamma}: unconditional stability needs gamma >= 0.5 and beta >= (gamma + 0.5)^2 / 4"));
+    }
+    Ok(())
+}
+
 impl ModelSpec {
+    /// Parse and validate a spec; `irregularity` may instead be set afterwards from arrays
+    /// (then call `validate` again).
     pub fn from_json(s: &str) -> Result<Self> {
         let spec: ModelSpec = serde_json::from_str(s).map_err(|e| crate::error::TtbiError::InvalidInput(format!("model spec: {e}")))?;
+        if spec.schema_version != SCHEMA_VERSION {
+            return invalid(format!("model spec: schema_version = {} but this core reads version {SCHEMA_VERSION} (the Python layer and the compiled core are from different ttbi versions)", spec.schema_version));
+        }
         spec.validate()?;
         Ok(spec)
     }
@@ -273,28 +402,27 @@ impl ModelSpec {
         let t = &self.track;
         positive("track.sleeper_spacing_m", t.sleeper_spacing_m)?;
         non_negative("track.extension_m", t.extension_m)?;
-        non_negative("track.deck_added_mass_kg_per_m", t.deck_added_mass_kg_per_m)?;
-        if t.has_rail {
+        if let Some(o) = t.sleeper_offset_m {
+            if !(o.is_finite() && o >= 0.0 && o < t.sleeper_spacing_m) {
+                return invalid(format!("track.sleeper_offset_m = {o}: must be >= 0 and < track.sleeper_spacing_m = {} (0 puts a sleeper on every deck support)", t.sleeper_spacing_m));
+            }
+        }
+        if t.has_rail() {
             positive("track.rail_E_Pa", t.rail_E_Pa)?;
             positive("track.rail_I_m4", t.rail_I_m4)?;
             positive("track.rail_mass_per_length_kg_per_m", t.rail_mass_per_length_kg_per_m)?;
             non_negative("track.rail_damping_ratio", t.rail_damping_ratio)?;
             if t.rail_elements_per_sleeper == 0 { return invalid("track.rail_elements_per_sleeper = 0: must be >= 1"); }
-            for (name, chain) in [("embankment_chain", &t.embankment_chain), ("bridge_chain", &t.bridge_chain)] {
-                if chain.is_empty() { return invalid(format!("track.{name}: needs at least one layer (the rail pad)")); }
-                for (j, l) in chain.iter().enumerate() {
-                    let last = j + 1 == chain.len();
-                    if last && l.mass_kg != 0.0 {
-                        return invalid(format!("track.{name}[{j}].mass_kg = {}: the last layer is the spring onto the foundation and carries no mass", l.mass_kg));
-                    }
-                    if !last && l.mass_kg <= 0.0 {
-                        return invalid(format!("track.{name}[{j}].mass_kg = {}: every layer but the last needs a mass > 0 below it", l.mass_kg));
-                    }
-                    positive(&format!("track.{name}[{j}].stiffness_N_per_m"), l.stiffness_N_per_m)?;
-                    non_negative(&format!("track.{name}[{j}].damping_Ns_per_m"), l.damping_Ns_per_m)?;
-                    non_negative(&format!("track.{name}[{j}].mass_kg"), l.mass_kg)?;
-                }
-            }
+            positive("track.pad_stiffness_N_per_m", t.pad_stiffness_N_per_m)?;
+            non_negative("track.pad_damping_Ns_per_m", t.pad_damping_Ns_per_m)?;
+            positive("track.sleeper_mass_kg", t.sleeper_mass_kg)?;
+            positive("track.ballast_mass_kg", t.ballast_mass_kg)?;
+            positive("track.ballast_stiffness_N_per_m", t.ballast_stiffness_N_per_m)?;
+            non_negative("track.ballast_damping_Ns_per_m", t.ballast_damping_Ns_per_m)?;
+            positive("track.subballast_stiffness_N_per_m", t.subballast_stiffness_N_per_m)?;
+            non_negative("track.subballast_damping_Ns_per_m", t.subballast_damping_Ns_per_m)?;
+            positive("track.under_sleeper_pad_stiffness_N_per_m", t.under_sleeper_pad_stiffness_N_per_m)?;
+            non_negative("track.under_sleeper_pad_damping_Ns_per_m", t.under_sleeper_pad_damping_Ns_per_m)?;
         }
         if self.decks.is_empty() { return invalid("decks: at least one deck is required"); }
         for (i, d) in self.decks.iter().enumerate() {
@@ -325,13 +453,15 @@ impl ModelSpec {
         if let Some((k, r)) = ir.r_m.iter().enumerate().find(|(_, r)| !r.is_finite()) {
             return invalid(format!("irregularity.r_m[{k}] = {r}: must be finite"));
         }
+        if !ir.slope.is_empty() && ir.slope.len() != ir.x_m.len() {
+            return invalid(format!("irregularity: {} slopes for {} samples (cubic interpolation needs one per sample)", ir.slope.len(), ir.x_m.len()));
+        }
+        if let Some((k, r)) = ir.slope.iter().enumerate().find(|(_, r)| !r.is_finite()) {
+            return invalid(format!("irregularity.slope[{k}] = {r}: must be finite"));
+        }
         let s = &self.solver;
         positive("solver.dt_s", s.dt_s)?;
-        positive("solver.newmark_beta", s.newmark_beta)?;
-        positive("solver.newmark_gamma", s.newmark_gamma)?;
-        if s.newmark_gamma < 0.5 || s.newmark_beta < 0.25 * (0.5 + s.newmark_gamma).powi(2) - 1e-12 {
-            return invalid(format!("solver.newmark_beta = {}, newmark_gamma = {}: unconditional stability needs gamma >= 0.5 and beta >= (gamma + 0.5)^2 / 4", s.newmark_beta, s.newmark_gamma));
-        }
+        newmark_stability(s.newmark_beta, s.newmark_gamma)?;
         if !s.approach_m.is_finite() || s.approach_m < -self.total_deck_length() {
             return invalid(format!("solver.approach_m = {}: must be >= -{} (negative: the front axle starts on the bridge)", s.approach_m, self.total_deck_length()));
         }
@@ -339,17 +469,11 @@ impl ModelSpec {
         non_negative("solver.free_vibration_s", s.free_vibration_s)?;
         non_negative("solver.response_drop_tolerance", s.response_drop_tolerance)?;
         positive("solver.newton_tolerance", s.newton_tolerance)?;
+        positive("solver.wheel_radius_m", s.wheel_radius_m)?;
         if s.record_every == 0 { return invalid("solver.record_every = 0: must be >= 1"); }
-        let n_contact: usize = self.vehicles.iter().filter(|v| v.interacts()).map(|v| v.axle_offsets().len()).sum();
-        if s.contact == ContactLaw::Hertz {
-            positive("solver.hertz_coefficient_N_per_m1_5", s.hertz_coefficient_N_per_m1_5)?;
-        }
-        // Linear/bonded: the law's stiffness. Hertz: its tangent at the static load, used only
-        // as the linearization that starts the static-equilibrium Newton.
-        if s.contact_stiffness_N_per_m.len() != n_contact {
-            return invalid(format!("solver.contact_stiffness_N_per_m: {} values given for {} interacting wheels", s.contact_stiffness_N_per_m.len(), n_contact));
-        }
-        for (k, v) in s.contact_stiffness_N_per_m.iter().enumerate() { positive(&format!("solver.contact_stiffness_N_per_m[{k}]"), *v)?; }
+        if s.max_steps == 0 { return invalid("solver.max_steps = 0: must be >= 1"); }
+        non_negative("solver.min_steps_per_deck_period", s.min_steps_per_deck_period)?;
+        if let Some(k) = s.contact_stiffness_N_per_m { positive("solver.contact_stiffness_N_per_m", k)?; }
         Ok(())
     }
 

@@ -77,7 +77,7 @@ fn solve_at(model: &Model, k_fact: &mut Cholesky, t: f64) -> Result<StaticState>
     let mut f = vec![0.0; nc];
     if nc > 0 {
         // Start: the linearized problem with the contact stiffnesses given in the spec.
-        let k0 = DMatrix::from_diagonal(&DVector::from_vec(model.spec.solver.contact_stiffness_N_per_m.clone()));
+        let k0 = DMatrix::from_diagonal(&DVector::from_vec(model.law.stiffness.clone()));
         let a0 = (DMatrix::identity(nc, nc) + &k0 * &hcc).lu().solve(&k0).ok_or_else(|| TtbiError::Factorization("static contact linearization singular".into()))?;
         let mut j0 = kv.clone();
         let mut rhs = fg.clone();

@@ -73,3 +73,11 @@ def winkler_deflection(EI, k_per_length, P):
 
 def series(*k):
     return 1.0 / sum(1.0 / x for x in k)
+
+
+# The seed car (Table 1), typed here independently of ttbi's presets: L_E = 3.46 m from a bogie
+# centre to the car end, L_v = 12.6 m between bogie centres, L_B = 2.2 m wheelbase.
+SEED_CAR_MASS_KG = 22400.0 + 2 * 3520.0 + 4 * 1539.0
+SEED_CAR_AXLES_FROM_FRONT_M = (3.46 - 1.1, 3.46 + 1.1, 3.46 + 12.6 - 1.1, 3.46 + 12.6 + 1.1)
+GRAVITY_MPS2 = 9.81
+SEED_WHEELSET_LOAD_N = SEED_CAR_MASS_KG * GRAVITY_MPS2 / 4

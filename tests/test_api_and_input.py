@@ -74,7 +74,8 @@ def test_result_contract(seed_result):
     assert r.contact_force.shape == (n_t, 16)
     assert r.bridge.displacement(x=15.0).shape == (n_t,)
     assert r.bridge.acceleration(x=15.0).shape == (n_t,)
-    assert r.vehicle.displacement.shape == (n_t, 40)
+    assert r.vehicle.displacement().shape == (n_t, 40)
+    assert r.vehicle.acceleration("vehicle0.body_z").shape == (n_t,)
     assert r.vehicle.body_acceleration.shape == (n_t, 4)
     # The deck goes down under the train (upward positive).
     assert r.bridge.displacement(15.0).min() < -1e-3
@@ -199,9 +200,23 @@ def test_ctrl_c_stops_a_run_cleanly():
     assert "interrupted cleanly" in out.stdout, out.stderr
 
 
-def test_coarse_time_step_is_warned_about():
+def test_contact_resolution_warning_only_where_the_excitation_reaches_the_contact_mode():
+    """The 1 ms seed dt resolves the ~183 Hz wheel-on-rail contact mode with ~5.5 steps; that
+    matters only where the profile excites it. Smooth and FRA tracks (shortest wavelength
+    1.524 m: 15 Hz at 80 km/h) give no warning; a 0.1 m dip (2v/L = 444 Hz) does, and a dt of
+    0.5 ms (10.9 steps per period) silences it."""
+    import warnings
+    one_car = ttbi.Train(cars=1, speed_kmh=80)
+    for irr in (ttbi.Irregularity(), ttbi.Irregularity(type="fra", fra_class=6, seed=1)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", ttbi.ResolutionWarning)
+            ttbi.simulate(ttbi.Case(train=one_car, irregularity=irr))
+    dip = ttbi.Irregularity(shapes=(ttbi.Dip(x0_m=14.0, length_m=0.1, depth_m=5e-4),))
     with pytest.warns(ttbi.ResolutionWarning, match="steps per period"):
-        ttbi.simulate(ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=80)))
+        ttbi.simulate(ttbi.Case(train=one_car, irregularity=dip))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ttbi.ResolutionWarning)
+        ttbi.simulate(ttbi.Case(train=one_car, irregularity=dip, solver=ttbi.Solver(dt_s=5e-4)))
 
 
 def test_divergence_names_time_step_and_wheelset():

@@ -51,7 +51,7 @@ def test_netcdf_reopens_equal_to_the_run(run_dir):
     s1, s2 = res.summary(), again.summary()
     s1.pop("wall_time_s"), s2.pop("wall_time_s")
     assert s1 == s2
-    with xr.open_dataset(out / "result.nc", engine="scipy") as ds:
+    with xr.open_dataset(out / "result.nc", engine="h5netcdf") as ds:
         assert ds["contact_force"].dims == ("time", "wheelset")
         assert ds["deck_displacement"].attrs["units"] == "m"
         assert ds["time"].attrs["units"] == "s"
@@ -66,7 +66,7 @@ def test_dataframe_and_csv(tmp_path):
     res.to_csv(tmp_path / "r.csv")
     import pandas as pd
     back = pd.read_csv(tmp_path / "r.csv", index_col=0)
-    np.testing.assert_allclose(back["contact_force_N[wheelset 0]"].values, res.contact_force[:, 0], rtol=1e-12)
+    np.testing.assert_allclose(back["contact_force_N[wheelset 1]"].values, res.contact_force[:, 0], rtol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["cat_linh_ha_dong_ballasted.toml", "cat_linh_ha_dong_ballastless.toml", "viaduct_3x30_continuous_vs_simple.toml"])

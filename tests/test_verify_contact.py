@@ -5,7 +5,31 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import ttbi
-from ttbi.simulate import hertz_coefficient
+
+G_MPS2 = 9.81
+# Seed Table 1 car, typed here: body 22 400 kg, two bogies 3 520 kg, four wheelsets 1 539 kg.
+SEED_WHEELSET_LOAD_N = (22400.0 + 2 * 3520.0 + 4 * 1539.0) * G_MPS2 / 4
+
+
+def hertz_coefficient(wheel_radius_m):
+    """Zhai: per wheel δ = G Q^(2/3), G = 4.57e-8 R^-0.149 m/N^(2/3); a 2D wheelset has two
+    wheels, so F = 2 (δ/G)^1.5 and C_H = 2 G^-1.5 (N/m^1.5). Written out independently of ttbi."""
+    g = 4.57e-8 * wheel_radius_m ** -0.149
+    return 2.0 * g ** -1.5
+
+
+@pytest.mark.parametrize("radius_m", [0.42, 0.46, 0.3])
+def test_the_hertz_coefficient_used_in_runs_is_zhais(radius_m):
+    """The coefficient the core uses (ttbi.resolve reads it from the built model) against the
+    formula above: equal to round-off (1e-12 relative), and the default linear stiffness is the
+    Hertz tangent 1.5 C_H^(2/3) Q^(1/3) at the static wheelset load Q of the seed car."""
+    facts = ttbi.resolve(ttbi.Case(solver=ttbi.Solver(wheel_radius_m=radius_m)))
+    c = facts["hertz_coefficient_N_per_m1_5"]
+    assert abs(c - hertz_coefficient(radius_m)) <= 1e-12 * c
+    k = 1.5 * hertz_coefficient(radius_m) ** (2 / 3) * SEED_WHEELSET_LOAD_N ** (1 / 3)
+    for kc, q in zip(facts["contact_stiffness_N_per_m"], facts["wheel_static_load_N"]):
+        assert abs(q - SEED_WHEELSET_LOAD_N) <= 1e-9 * q
+        assert abs(kc - k) <= 1e-9 * k
 
 
 def cosine_dip(x, x0, length, depth):
@@ -74,9 +98,9 @@ def test_seed_train_over_a_dip_loses_contact_with_complementarity(law):
     f = res.contact_force
     assert f.min() >= 0.0
     assert res.summary()["contact"]["loss_of_contact"]
-    zw = res.vehicle.displacement[:, wheel_dof_columns(res)]
+    zw = res.vehicle.displacement()[:, wheel_dof_columns(res)]
     delta = res.rail_displacement + res.irregularity - zw
-    q = ttbi.Car().total_mass_kg * 9.81 / 4
+    q = SEED_WHEELSET_LOAD_N
     if law == "hertz":
         expected = hertz_coefficient(0.42) * np.maximum(delta, 0.0) ** 1.5
     else:

@@ -148,7 +148,7 @@ def test_profile_import_and_its_errors(tmp_path):
     res = ttbi.simulate(ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=80), irregularity=ttbi.Irregularity(type="samples", file=str(f))))
     assert res.profile_x_m.size == xs.size
     np.savetxt(f, np.c_[xs[xs > -50], xs[xs > -50] * 0])
-    with pytest.raises(ttbi.CaseError, match=r"missing before"):
+    with pytest.raises(ttbi.CaseError, match=r"missing 53.\d+ m before"):
         ttbi.simulate(ttbi.Case(irregularity=ttbi.Irregularity(type="samples", file=str(f))))
 
 

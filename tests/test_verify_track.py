@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import ttbi
-from reference import beam_on_discrete_springs, series, winkler_deflection
+from reference import GRAVITY_MPS2, SEED_CAR_MASS_KG, SEED_WHEELSET_LOAD_N, beam_on_discrete_springs, series, winkler_deflection
 
 RAIL_EI = 2.059e11 * 6.434e-5
 
@@ -40,7 +40,9 @@ def test_ballastless_track_on_rigid_deck_matches_discrete_supports():
     P = 1e5
     t = ttbi.Track(preset="ballastless")
     br = ttbi.Bridge(E_Pa=3.45e16)
-    case = ttbi.Case(train=single_load(P), track=t, bridge=br, solver=ttbi.Solver(approach_m=-15.0, departure_m=0.0))
+    # A static check (t = 0) on a deliberately rigid deck: its 3 kHz first mode is not meant to
+    # be resolved, so the dt guard is off.
+    case = ttbi.Case(train=single_load(P), track=t, bridge=br, solver=ttbi.Solver(approach_m=-15.0, departure_m=0.0, min_steps_per_deck_period=0))
     res = ttbi.simulate(case)
     got = res.rail_displacement[0, 0] - res.bridge.displacement(15.0)[0]
     k = series(t.pad_stiffness_N_per_m, t.under_sleeper_pad_stiffness_N_per_m)
@@ -67,10 +69,9 @@ def test_coupled_static_equilibrium_contact_forces_carry_the_train(track):
     static Newton stops at 1e-11 of the weight)."""
     case = ttbi.Case(track=ttbi.Track(preset=track))
     res = ttbi.simulate(case)
-    car = ttbi.Car()
-    W = 4 * car.total_mass_kg * 9.81
+    W = 4 * SEED_CAR_MASS_KG * GRAVITY_MPS2
     f0 = res.static_contact_force
     assert abs(f0.sum() - W) < 1e-10 * W
-    np.testing.assert_allclose(f0, car.total_mass_kg * 9.81 / 4, rtol=1e-10)
+    np.testing.assert_allclose(f0, SEED_WHEELSET_LOAD_N, rtol=1e-10)
     # The first recorded step is the same state (zero velocity start: no jump).
     np.testing.assert_allclose(res.contact_force[0], f0, rtol=0, atol=0)

@@ -6,17 +6,19 @@
     res.summary()
 """
 from ._core import __version__
-from .config import case_from_dict, case_to_dict, case_to_toml, load_case
-from .model import (Bridge, Car, Case, CaseError, Irregularity, MovingForce, MovingMass, Output, Solver,
-                    SprungMass, Track, Train)
+from .config import case_to_toml, load_case
+from .errors import CaseError, DivergenceError, FactorizationError
+from .model import (Bridge, Bump, Car, Case, Corrugation, Dip, Irregularity, Joint, MovingForce, MovingMass, Output,
+                    Solver, SprungMass, Track, Train, case_from_dict, case_to_dict)
 from .result import Result, load_result
-from .simulate import ResolutionWarning, build_spec, simulate
+from .simulate import ResolutionWarning, build_spec, resolve, simulate
 from .ensemble import simulate_many
 from . import irregularity, presets, spectra
 
 __all__ = [
-    "Bridge", "Car", "Case", "CaseError", "Irregularity", "MovingForce", "MovingMass", "Output", "Result",
-    "ResolutionWarning", "Solver", "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict",
+    "Bridge", "Bump", "Car", "Case", "CaseError", "Corrugation", "Dip", "DivergenceError", "FactorizationError",
+    "Irregularity", "Joint", "MovingForce", "MovingMass", "Output", "Result", "ResolutionWarning", "Solver",
+    "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict", "resolve",
     "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "__version__",
 ]
 

@@ -10,8 +10,9 @@ import warnings
 
 from . import presets
 from .config import case_to_toml, load_case
-from .io import atomic_write_json
-from .model import Case, CaseError
+from .errors import CaseError
+from .io import atomic_write_json, check_output_dir, write_result_dir
+from .model import Case
 
 
 def _load(path):
@@ -49,12 +50,21 @@ def _progress_bar(quiet: bool):
     return bar, update
 
 
+class _Stage:
+    """Where a run is, for the message on Ctrl-C."""
+    name = "setup"
+    out = None
+
+
 def cmd_run(args) -> int:
     from .simulate import simulate
     case = _load(args.case)
     if args.speed_kmh is not None:
         case = case.with_speed_kmh(args.speed_kmh)
+    _Stage.out = check_output_dir(args.out)  # before the run: a bad --out must not cost the run
+    had_results = os.path.exists(os.path.join(_Stage.out, "manifest.json"))
     bar, update = _progress_bar(args.quiet)
+    _Stage.name = "run"
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -65,14 +75,19 @@ def cmd_run(args) -> int:
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     summary = res.summary()
-    out = args.out
-    os.makedirs(out, exist_ok=True)
-    written = [os.path.join(out, "summary.json"), os.path.join(out, "result.nc")]
-    atomic_write_json(written[0], summary)
-    res.to_netcdf(written[1])
-    if not args.no_figures:
-        from .plots import standard_figures
-        written += standard_figures(res, out)
+
+    def write(tmp):
+        atomic_write_json(os.path.join(tmp, "summary.json"), summary)
+        res.to_netcdf(os.path.join(tmp, "result.nc"))
+        names = ["summary.json", "result.nc"]
+        if not args.no_figures:
+            from .plots import standard_figures
+            names += [os.path.basename(p) for p in standard_figures(res, tmp)]
+        return names
+
+    _Stage.name = "write" if not had_results else "rewrite"
+    written = write_result_dir(_Stage.out, write)
+    _Stage.name = "done"
     print(f"ttbi run: {args.case or 'built-in seed case (Cat Linh - Ha Dong, 30 m span)'}")
     print(summary_table(summary, case))
     print("  wrote " + ", ".join(os.path.relpath(p) for p in written))
@@ -80,13 +95,17 @@ def cmd_run(args) -> int:
 
 
 def cmd_presets(args) -> int:
-    from .model import Car
+    from .model import Train
+    from .simulate import resolve
     from .spectra import SPECTRA
     print("trains:")
     for name, p in presets.TRAINS.items():
-        car = Car(**p["car"])
-        print(f"  {name}: {p['cars']} cars x {car.length_m:.2f} m, {car.total_mass_kg / 1e3:.1f} t per car, "
-              f"static wheelset load {car.total_mass_kg * 9.81 / 4 / 1e3:.1f} kN, default {p['speed_kmh']:g} km/h  ({p['note']})")
+        f = resolve(Case(train=Train(preset=name)))
+        n_veh, loads = len(f["vehicles"]), f["wheel_static_load_N"]
+        length = sum(v["length_m"] for v in f["vehicles"])
+        mass_t = sum(loads) / f["gravity_mps2"] / 1e3
+        print(f"  {name}: {n_veh} vehicles, {length:.2f} m, {len(loads)} axles, {mass_t:.1f} t, "
+              f"axle loads {min(loads) / 1e3:.1f}-{max(loads) / 1e3:.1f} kN, default {p['speed_kmh']:g} km/h  ({p['note']})")
     print("tracks (support chain on the bridge; the embankment is always ballasted):")
     for name, note in presets.TRACKS.items():
         print(f"  {name}: {note}")
@@ -138,7 +157,12 @@ def main(argv=None) -> int:
         print(f"ttbi: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("ttbi: interrupted; no result files were written", file=sys.stderr)
+        where = {"setup": "before the run; nothing was written",
+                 "run": "during the run; no result files were written",
+                 "write": f"while writing; nothing was written to {_Stage.out}",
+                 "rewrite": f"while writing; {_Stage.out} still holds the previous run's results, unchanged",
+                 "done": "after the results were written"}[_Stage.name]
+        print(f"ttbi: interrupted {where}", file=sys.stderr)
         return 130
     except RuntimeError as e:
         print(f"ttbi: run failed: {e}", file=sys.stderr)

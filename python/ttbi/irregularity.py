@@ -6,12 +6,14 @@ Spectra (see ``ttbi.spectra``) take n in cycles/m and return the one-sided PSD i
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .model import CaseError, Irregularity
+from .errors import CaseError
+from .model import Irregularity, RANDOM_TYPES
 # The spectra are re-exported here: ttbi.irregularity.fra(6), .table(...), .user(...) etc.
 from .spectra import (FRA, FRARad, German, SNCF, ChineseHSR, Spectrum, Tabulated, UserSpectrum,  # noqa: F401
                       chinese_hsr, fra, fra_rad, german, sncf, table, user, SPECTRA)
@@ -177,9 +179,8 @@ def spectrum_defaults(irr: Irregularity):
 def _shape_values(x: np.ndarray, shapes) -> np.ndarray:
     r = np.zeros_like(x)
     for sh in shapes:
-        d = dict(sh)
-        kind = d.pop("type")
-        r += SHAPES[kind](x, **d)
+        kw = {f.name: getattr(sh, f.name) for f in dataclasses.fields(sh) if f.init and getattr(sh, f.name) is not None}
+        r += SHAPES[sh.type](x, **kw)
     return r
 
 
@@ -210,5 +211,38 @@ def profile_for(irr: Irregularity, x_range_m: Optional[Tuple[float, float]] = No
 
 def target_spectrum(irr: Irregularity):
     """The target spectrum of a random ``[irregularity]`` table, or None."""
-    from .model import RANDOM_TYPES
     return spectrum_for(irr) if irr.type in RANDOM_TYPES else None
+
+
+def slopes_for(irr: Irregularity, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """dr/dx at the samples for ``interpolation = "pchip"`` or ``"cubic"`` (the core then joins
+    the samples by the cubic Hermite interpolant with these slopes, which is exactly scipy's
+    PchipInterpolator / not-a-knot CubicSpline); empty for linear interpolation."""
+    if irr.interpolation == "linear" or x.size < 2:
+        return np.zeros(0)
+    from scipy.interpolate import CubicSpline, PchipInterpolator
+    f = PchipInterpolator(x, r) if irr.interpolation == "pchip" else CubicSpline(x, r)
+    return np.asarray(f.derivative()(x), dtype=float)
+
+
+def excitation_max_frequency_Hz(irr: Irregularity, speed_mps: float) -> float:
+    """The highest frequency (Hz) at which the profile excites a wheel at ``speed_mps``: v over
+    the shortest wavelength with content. Random spectra: their band's short end; samples:
+    the sample spacing (linear interpolation has kinks at every sample: content up to and beyond
+    v/dx) or twice it (smooth interpolation); a cosine dip or bump of length L: 2/L; a joint:
+    1/ramp (a sharp step has content at every frequency); corrugation: its wavelength."""
+    lam = math.inf
+    if irr.type in RANDOM_TYPES:
+        lam = min(lam, irr.wavelength_min_m or spectrum_for(irr).band_m[0])
+    if irr.type == "samples":
+        x = np.asarray(load_profile(irr.file)[0] if irr.file is not None else irr.x_m)
+        dx = float(np.min(np.diff(x))) if x.size > 1 else math.inf
+        lam = min(lam, dx if irr.interpolation == "linear" else 2 * dx)
+    for sh in irr.shapes:
+        if sh.type in ("dip", "bump"):
+            lam = min(lam, sh.length_m / 2)
+        elif sh.type == "joint":
+            lam = min(lam, sh.ramp_m) if sh.ramp_m > 0 else 0.0
+        elif sh.type == "corrugation":
+            lam = min(lam, sh.wavelength_m)
+    return math.inf if lam == 0.0 else speed_mps / lam

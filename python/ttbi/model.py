@@ -1,215 +1,65 @@
-"""The model as pure data: frozen dataclasses, picklable, validated on construction.
+"""The case schema: frozen dataclasses (pure data, picklable), validated on construction, and
+their conversion to and from plain dicts (the content of a TOML case file).
 
 Every field carries its SI unit in its name. A ``Case`` holds one table per TOML section
 (``train``, ``track``, ``bridge``, ``irregularity``, ``solver``, ``output``); every field has a
 default from the seed case, so ``Case()`` is the Cat Linh – Ha Dong case of the seed paper.
+A table's ``preset`` fills the fields not given (``Train(preset="x", speed_kmh=80)``).
+Rules about how the numbers fit together physically (vehicle geometry, Newmark stability, the
+wheels' travel, the run's size) belong to the core and are checked by it before any computation.
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
-from typing import Optional, Tuple, Union
+from typing import Any, Dict, Optional, Tuple
 
 from . import presets
+from .errors import CaseError
+from .validation import boolean, choice, integer_at_least, non_negative, number, numbers, positive
+from .vehicles import Car, MovingForce, MovingMass, SprungMass, Vehicle, VEHICLE_TYPES  # noqa: F401
+
+__all__ = ["Bridge", "Bump", "Car", "Case", "CaseError", "Corrugation", "Dip", "Irregularity", "Joint", "MovingForce",
+           "MovingMass", "Output", "Solver", "SprungMass", "Track", "Train", "case_from_dict", "case_to_dict"]
 
 
-class CaseError(ValueError):
-    """A case field has a value outside what is allowed; the message names the field."""
-
-
-def _num(path: str, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise CaseError(f"{path} = {v!r}: must be a number")
-    v = float(v)
-    if not math.isfinite(v):
-        raise CaseError(f"{path} = {v}: must be finite")
-    return v
-
-
-def _positive(path: str, v) -> None:
-    if _num(path, v) <= 0.0:
-        raise CaseError(f"{path} = {v}: must be > 0")
-
-
-def _non_negative(path: str, v) -> None:
-    if _num(path, v) < 0.0:
-        raise CaseError(f"{path} = {v}: must be >= 0")
-
-
-def _int_at_least(path: str, v, lo: int) -> None:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise CaseError(f"{path} = {v!r}: must be an integer >= {lo}")
-
-
-def _numbers(path: str, v) -> Tuple[float, ...]:
-    """A list of numbers (TOML array or Python sequence) as a tuple of floats."""
-    if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__iter__"):
-        raise CaseError(f"{path} = {v!r}: must be a list of numbers")
-    return tuple(_num(f"{path}[{i}]", x) for i, x in enumerate(v))
-
-
-def _choice(path: str, v, allowed) -> None:
-    if v not in allowed:
-        raise CaseError(f"{path} = {v!r}: unknown; allowed: {', '.join(map(repr, allowed))}")
-
-
-# ----------------------------------------------------------------------------- vehicles
-@dataclass(frozen=True)
-class Car:
-    """The 10-DOF car (seed Table 1): body and two bogies (bounce, pitch), four wheelsets."""
-    body_mass_kg: float = presets.CAT_LINH_HA_DONG_CAR["body_mass_kg"]
-    body_pitch_inertia_kgm2: float = presets.CAT_LINH_HA_DONG_CAR["body_pitch_inertia_kgm2"]
-    bogie_mass_kg: float = presets.CAT_LINH_HA_DONG_CAR["bogie_mass_kg"]
-    bogie_pitch_inertia_kgm2: float = presets.CAT_LINH_HA_DONG_CAR["bogie_pitch_inertia_kgm2"]
-    wheelset_mass_kg: float = presets.CAT_LINH_HA_DONG_CAR["wheelset_mass_kg"]
-    bogie_distance_m: float = presets.CAT_LINH_HA_DONG_CAR["bogie_distance_m"]
-    end_length_m: float = presets.CAT_LINH_HA_DONG_CAR["end_length_m"]
-    wheelbase_m: float = presets.CAT_LINH_HA_DONG_CAR["wheelbase_m"]
-    primary_stiffness_N_per_m: float = presets.CAT_LINH_HA_DONG_CAR["primary_stiffness_N_per_m"]
-    primary_damping_Ns_per_m: float = presets.CAT_LINH_HA_DONG_CAR["primary_damping_Ns_per_m"]
-    secondary_stiffness_N_per_m: float = presets.CAT_LINH_HA_DONG_CAR["secondary_stiffness_N_per_m"]
-    secondary_damping_Ns_per_m: float = presets.CAT_LINH_HA_DONG_CAR["secondary_damping_Ns_per_m"]
-    type: str = field(default="car", init=False)
-
-    def validate(self, path: str) -> None:
-        for f in dataclasses.fields(self):
-            if f.name == "type":
-                continue
-            v = getattr(self, f.name)
-            if "damping" in f.name or f.name == "end_length_m":
-                _non_negative(f"{path}.{f.name}", v)
-            else:
-                _positive(f"{path}.{f.name}", v)
-        if self.wheelbase_m > self.bogie_distance_m:
-            raise CaseError(f"{path}.wheelbase_m = {self.wheelbase_m}: must not exceed bogie_distance_m = {self.bogie_distance_m}")
-        if self.end_length_m < self.wheelbase_m / 2:
-            raise CaseError(f"{path}.end_length_m = {self.end_length_m}: must be >= wheelbase_m / 2 = {self.wheelbase_m / 2} (axles inside the car)")
-
-    @property
-    def length_m(self) -> float:
-        return self.bogie_distance_m + 2 * self.end_length_m
-
-    @property
-    def axle_offsets_m(self) -> Tuple[float, ...]:
-        """Axle positions behind the car's front end (m)."""
-        b1, b2, h = self.end_length_m, self.end_length_m + self.bogie_distance_m, self.wheelbase_m / 2
-        return (b1 - h, b1 + h, b2 - h, b2 + h)
-
-    @property
-    def total_mass_kg(self) -> float:
-        return self.body_mass_kg + 2 * self.bogie_mass_kg + 4 * self.wheelset_mass_kg
-
-    @property
-    def wheel_masses_kg(self) -> Tuple[float, ...]:
-        return (self.wheelset_mass_kg,) * 4
-
-
-@dataclass(frozen=True)
-class SprungMass:
-    """A mass on a spring–damper on one wheel (quarter car); the wheel mass may be zero."""
-    mass_kg: float = 5750.0
-    stiffness_N_per_m: float = 1.595e6
-    damping_Ns_per_m: float = 0.0
-    wheel_mass_kg: float = 0.0
-    length_m: float = 0.0
-    type: str = field(default="sprung_mass", init=False)
-
-    def validate(self, path: str) -> None:
-        _positive(f"{path}.mass_kg", self.mass_kg)
-        _positive(f"{path}.stiffness_N_per_m", self.stiffness_N_per_m)
-        _non_negative(f"{path}.damping_Ns_per_m", self.damping_Ns_per_m)
-        _non_negative(f"{path}.wheel_mass_kg", self.wheel_mass_kg)
-        _non_negative(f"{path}.length_m", self.length_m)
-
-    axle_offsets_m = (0.0,)
-
-    @property
-    def total_mass_kg(self) -> float:
-        return self.mass_kg + self.wheel_mass_kg
-
-    @property
-    def wheel_masses_kg(self) -> Tuple[float, ...]:
-        return (self.wheel_mass_kg,)
-
-
-@dataclass(frozen=True)
-class MovingMass:
-    """A rigid mass rolling on one wheel."""
-    mass_kg: float = 1000.0
-    length_m: float = 0.0
-    type: str = field(default="moving_mass", init=False)
-
-    def validate(self, path: str) -> None:
-        _positive(f"{path}.mass_kg", self.mass_kg)
-        _non_negative(f"{path}.length_m", self.length_m)
-
-    axle_offsets_m = (0.0,)
-
-    @property
-    def total_mass_kg(self) -> float:
-        return self.mass_kg
-
-    @property
-    def wheel_masses_kg(self) -> Tuple[float, ...]:
-        return (self.mass_kg,)
-
-
-@dataclass(frozen=True)
-class MovingForce:
-    """Constant downward axle loads (N) at offsets behind the vehicle front (m); no interaction."""
-    axle_loads_N: Tuple[float, ...] = (1.0e5,)
-    axle_offsets_m: Tuple[float, ...] = (0.0,)
-    length_m: Optional[float] = None
-    type: str = field(default="moving_force", init=False)
-
-    def __post_init__(self):
-        object.__setattr__(self, "axle_loads_N", _numbers("axle_loads_N", self.axle_loads_N))
-        object.__setattr__(self, "axle_offsets_m", _numbers("axle_offsets_m", self.axle_offsets_m))
-
-    def validate(self, path: str) -> None:
-        if len(self.axle_loads_N) == 0 or len(self.axle_loads_N) != len(self.axle_offsets_m):
-            raise CaseError(f"{path}.axle_loads_N: {len(self.axle_loads_N)} loads for {len(self.axle_offsets_m)} axle_offsets_m; need the same number, at least one")
-        for i, f in enumerate(self.axle_loads_N):
-            _num(f"{path}.axle_loads_N[{i}]", f)
-        for i, o in enumerate(self.axle_offsets_m):
-            _non_negative(f"{path}.axle_offsets_m[{i}]", o)
-        if self.length_m is not None:
-            _non_negative(f"{path}.length_m", self.length_m)
-
-    @property
-    def resolved_length_m(self) -> float:
-        return max(self.axle_offsets_m) if self.length_m is None else self.length_m
-
-
-Vehicle = Union[Car, SprungMass, MovingMass, MovingForce]
-VEHICLE_TYPES = {"car": Car, "sprung_mass": SprungMass, "moving_mass": MovingMass, "moving_force": MovingForce}
-
-
-def vehicle_length_m(v: Vehicle) -> float:
-    return v.resolved_length_m if isinstance(v, MovingForce) else v.length_m
-
-
-# ----------------------------------------------------------------------------- tables
+# ----------------------------------------------------------------------------- train
 @dataclass(frozen=True)
 class Train:
-    """``preset`` names the car; ``cars`` of them run end to end unless ``vehicles`` lists
-    explicit vehicles (front first), which then replace the preset convoy."""
+    """``preset`` names a train (``ttbi presets``): either ``cars`` copies of a ``car`` end to
+    end, or a fixed list of vehicles. Fields not given come from the preset; ``vehicles``
+    (front first) replaces the preset's convoy."""
     preset: str = "cat_linh_ha_dong"
-    cars: int = 4
-    speed_kmh: float = 35.0
-    car: Car = field(default_factory=Car)
+    cars: Optional[int] = None
+    speed_kmh: Optional[float] = None
+    car: Optional[Car] = None
     vehicles: Optional[Tuple[Vehicle, ...]] = None
 
     def __post_init__(self):
+        p = presets.TRAINS.get(self.preset) if isinstance(self.preset, str) else None
+        if p is None:
+            raise CaseError(f"train.preset = {self.preset!r}: unknown; allowed: {', '.join(map(repr, presets.TRAINS))}")
         if self.vehicles is not None:
+            if isinstance(self.vehicles, (str, bytes, dict)) or not hasattr(self.vehicles, "__iter__"):
+                raise CaseError(f"train.vehicles = {self.vehicles!r}: must be a list of vehicles")
             object.__setattr__(self, "vehicles", tuple(self.vehicles))
+        elif "vehicles" in p:
+            object.__setattr__(self, "vehicles", tuple(vehicle_from_dict(f"presets.TRAINS[{self.preset!r}].vehicles[{i}]", v)
+                                                       for i, v in enumerate(p["vehicles"])))
+        if self.speed_kmh is None:
+            object.__setattr__(self, "speed_kmh", float(p["speed_kmh"]))
+        if self.cars is None:
+            object.__setattr__(self, "cars", int(p.get("cars", 1)))
+        if self.car is None and "car" in p:
+            object.__setattr__(self, "car", Car(**p["car"]))
 
     def validate(self, path: str = "train") -> None:
-        _choice(f"{path}.preset", self.preset, tuple(presets.TRAINS))
-        _int_at_least(f"{path}.cars", self.cars, 1)
-        _positive(f"{path}.speed_kmh", self.speed_kmh)
-        self.car.validate(f"{path}.car")
+        integer_at_least(f"{path}.cars", self.cars, 1)
+        positive(f"{path}.speed_kmh", self.speed_kmh)
+        if self.car is not None:
+            if not isinstance(self.car, Car):
+                raise CaseError(f"{path}.car = {self.car!r}: must be a ttbi.Car")
+            self.car.validate(f"{path}.car")
         if self.vehicles is not None:
             if len(self.vehicles) == 0:
                 raise CaseError(f"{path}.vehicles: empty; give at least one vehicle or leave it out to use the preset")
@@ -217,9 +67,12 @@ class Train:
                 if not isinstance(v, tuple(VEHICLE_TYPES.values())):
                     raise CaseError(f"{path}.vehicles[{i}] = {v!r}: must be one of {', '.join(VEHICLE_TYPES)}")
                 v.validate(f"{path}.vehicles[{i}]")
+        elif self.car is None:
+            raise CaseError(f"{path}: preset {self.preset!r} has no car; give train.vehicles")
 
     @property
     def resolved_vehicles(self) -> Tuple[Vehicle, ...]:
+        """The convoy, front first."""
         return self.vehicles if self.vehicles is not None else (self.car,) * self.cars
 
     @property
@@ -227,12 +80,15 @@ class Train:
         return self.speed_kmh / 3.6
 
 
+# ----------------------------------------------------------------------------- track
 @dataclass(frozen=True)
 class Track:
     """Rail on discrete supports. ``preset`` selects the support chain on the bridge:
     ``ballasted`` (seed Fig. 2), ``ballastless`` (seed Fig. 4), ``ballast_mass_on_deck``
     (TTB-2D's variant) or ``none`` (wheels on the bridge beam). Off the bridge the chain is
-    always the ballasted embankment: pad → sleeper → ballast → ballast mass → sub-ballast → ground."""
+    always the ballasted embankment: pad → sleeper → ballast → ballast mass → sub-ballast → ground.
+    ``sleeper_offset_m``: distance of the first sleeper from each deck's left support (m); the
+    default (None) is half a spacing, so no sleeper stands on a support; TTB-2D's layout is 0."""
     preset: str = "ballasted"
     rail_E_Pa: float = presets.SEED_TRACK["rail_E_Pa"]
     rail_I_m4: float = presets.SEED_TRACK["rail_I_m4"]
@@ -240,6 +96,7 @@ class Track:
     rail_damping_ratio: float = presets.SEED_TRACK["rail_damping_ratio"]
     rail_elements_per_sleeper: int = 2
     sleeper_spacing_m: float = presets.SEED_TRACK["sleeper_spacing_m"]
+    sleeper_offset_m: Optional[float] = None
     pad_stiffness_N_per_m: float = presets.SEED_TRACK["pad_stiffness_N_per_m"]
     pad_damping_Ns_per_m: float = presets.SEED_TRACK["pad_damping_Ns_per_m"]
     sleeper_mass_kg: float = presets.SEED_TRACK["sleeper_mass_kg"]
@@ -253,16 +110,24 @@ class Track:
     extension_m: float = 10.0
 
     def validate(self, path: str = "track") -> None:
-        _choice(f"{path}.preset", self.preset, tuple(presets.TRACKS))
-        _int_at_least(f"{path}.rail_elements_per_sleeper", self.rail_elements_per_sleeper, 1)
+        choice(f"{path}.preset", self.preset, tuple(presets.TRACKS))
+        integer_at_least(f"{path}.rail_elements_per_sleeper", self.rail_elements_per_sleeper, 1)
         for f in dataclasses.fields(self):
-            if f.name in ("preset", "rail_elements_per_sleeper"):
+            if f.name in ("preset", "rail_elements_per_sleeper", "sleeper_offset_m"):
                 continue
             v = getattr(self, f.name)
             if "damping" in f.name or f.name == "extension_m":
-                _non_negative(f"{path}.{f.name}", v)
+                non_negative(f"{path}.{f.name}", v)
             else:
-                _positive(f"{path}.{f.name}", v)
+                positive(f"{path}.{f.name}", v)
+        if self.sleeper_offset_m is not None:
+            non_negative(f"{path}.sleeper_offset_m", self.sleeper_offset_m)
+            if self.sleeper_offset_m >= self.sleeper_spacing_m:
+                raise CaseError(f"{path}.sleeper_offset_m = {self.sleeper_offset_m}: must be < sleeper_spacing_m = {self.sleeper_spacing_m}")
+
+
+# ----------------------------------------------------------------------------- bridge
+DAMPING_FITS = ("with_track_mass", "bare_girder")
 
 
 @dataclass(frozen=True)
@@ -270,40 +135,49 @@ class Bridge:
     """Decks in series, each simply supported (``continuous = false``), or one continuous beam
     over all spans (``continuous = true``). Supports are rigid unless
     ``support_vertical_stiffness_N_per_m`` is given; ``support_rotational_stiffness_Nm_per_rad``
-    restrains rotation (0 = free)."""
+    restrains rotation (0 = free). ``damping_fit``: Rayleigh damping fitted to the first two
+    frequencies of the deck with any track mass smeared on it (``with_track_mass``, the
+    default) or of the bare girder (``bare_girder``, TTB-2D). Fields not given come from
+    ``preset``."""
     preset: str = "cat_linh_ha_dong_30m"
-    spans_m: Tuple[float, ...] = presets.BRIDGES["cat_linh_ha_dong_30m"]["spans_m"]
-    E_Pa: float = presets.BRIDGES["cat_linh_ha_dong_30m"]["E_Pa"]
-    I_m4: float = presets.BRIDGES["cat_linh_ha_dong_30m"]["I_m4"]
-    mass_per_length_kg_per_m: float = presets.BRIDGES["cat_linh_ha_dong_30m"]["mass_per_length_kg_per_m"]
-    damping_ratio: float = presets.BRIDGES["cat_linh_ha_dong_30m"]["damping_ratio"]
+    spans_m: Optional[Tuple[float, ...]] = None
+    E_Pa: Optional[float] = None
+    I_m4: Optional[float] = None
+    mass_per_length_kg_per_m: Optional[float] = None
+    damping_ratio: Optional[float] = None
     elements_per_sleeper: int = 2
     continuous: bool = False
     support_vertical_stiffness_N_per_m: Optional[float] = None
     support_rotational_stiffness_Nm_per_rad: float = 0.0
+    damping_fit: str = "with_track_mass"
 
     def __post_init__(self):
+        p = presets.BRIDGES.get(self.preset) if isinstance(self.preset, str) else None
+        if p is None:
+            raise CaseError(f"bridge.preset = {self.preset!r}: unknown; allowed: {', '.join(map(repr, presets.BRIDGES))}")
+        for k in ("spans_m", "E_Pa", "I_m4", "mass_per_length_kg_per_m", "damping_ratio"):
+            if getattr(self, k) is None:
+                object.__setattr__(self, k, p[k])
         if isinstance(self.spans_m, (list, tuple)):
             object.__setattr__(self, "spans_m", tuple(self.spans_m))
 
     def validate(self, path: str = "bridge") -> None:
-        _choice(f"{path}.preset", self.preset, tuple(presets.BRIDGES))
         if not isinstance(self.spans_m, tuple) or len(self.spans_m) == 0:
             raise CaseError(f"{path}.spans_m = {self.spans_m!r}: must be a non-empty list of span lengths in m")
         for i, s in enumerate(self.spans_m):
-            _positive(f"{path}.spans_m[{i}]", s)
-        _positive(f"{path}.E_Pa", self.E_Pa)
-        _positive(f"{path}.I_m4", self.I_m4)
-        _positive(f"{path}.mass_per_length_kg_per_m", self.mass_per_length_kg_per_m)
-        _non_negative(f"{path}.damping_ratio", self.damping_ratio)
+            positive(f"{path}.spans_m[{i}]", s)
+        positive(f"{path}.E_Pa", self.E_Pa)
+        positive(f"{path}.I_m4", self.I_m4)
+        positive(f"{path}.mass_per_length_kg_per_m", self.mass_per_length_kg_per_m)
+        non_negative(f"{path}.damping_ratio", self.damping_ratio)
         if self.damping_ratio >= 1.0:
             raise CaseError(f"{path}.damping_ratio = {self.damping_ratio}: must be < 1 (a ratio, 0.01 = 1 %)")
-        _int_at_least(f"{path}.elements_per_sleeper", self.elements_per_sleeper, 1)
-        if not isinstance(self.continuous, bool):
-            raise CaseError(f"{path}.continuous = {self.continuous!r}: must be true or false")
+        integer_at_least(f"{path}.elements_per_sleeper", self.elements_per_sleeper, 1)
+        boolean(f"{path}.continuous", self.continuous)
         if self.support_vertical_stiffness_N_per_m is not None:
-            _positive(f"{path}.support_vertical_stiffness_N_per_m", self.support_vertical_stiffness_N_per_m)
-        _non_negative(f"{path}.support_rotational_stiffness_Nm_per_rad", self.support_rotational_stiffness_Nm_per_rad)
+            positive(f"{path}.support_vertical_stiffness_N_per_m", self.support_vertical_stiffness_N_per_m)
+        non_negative(f"{path}.support_rotational_stiffness_Nm_per_rad", self.support_rotational_stiffness_Nm_per_rad)
+        choice(f"{path}.damping_fit", self.damping_fit, DAMPING_FITS)
 
     @property
     def length_m(self) -> float:
@@ -318,11 +192,100 @@ class Bridge:
         return tuple(out)
 
 
+# ----------------------------------------------------------------------------- irregularity
+@dataclass(frozen=True)
+class Dip:
+    """A cosine dip of ``depth_m`` (m, > 0 = down) over [x0, x0 + length] (m)."""
+    x0_m: float
+    length_m: float
+    depth_m: float
+    type: str = field(default="dip", init=False)
+
+    def validate(self, path: str) -> None:
+        number(f"{path}.x0_m", self.x0_m)
+        positive(f"{path}.length_m", self.length_m)
+        number(f"{path}.depth_m", self.depth_m)
+
+
+@dataclass(frozen=True)
+class Bump:
+    """A cosine bump of ``height_m`` (m, > 0 = up) over [x0, x0 + length] (m)."""
+    x0_m: float
+    length_m: float
+    height_m: float
+    type: str = field(default="bump", init=False)
+
+    def validate(self, path: str) -> None:
+        number(f"{path}.x0_m", self.x0_m)
+        positive(f"{path}.length_m", self.length_m)
+        number(f"{path}.height_m", self.height_m)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A step of ``step_m`` (m, > 0 = higher after) at x0, ramped over ``ramp_m`` (0 = sharp)."""
+    x0_m: float
+    step_m: float
+    ramp_m: float = 0.0
+    type: str = field(default="joint", init=False)
+
+    def validate(self, path: str) -> None:
+        number(f"{path}.x0_m", self.x0_m)
+        number(f"{path}.step_m", self.step_m)
+        non_negative(f"{path}.ramp_m", self.ramp_m)
+
+
+@dataclass(frozen=True)
+class Corrugation:
+    """a sin(2π (x − x_start)/λ) between x_start and x_end (m); unbounded where not given."""
+    wavelength_m: float
+    amplitude_m: float
+    x_start_m: Optional[float] = None
+    x_end_m: Optional[float] = None
+    type: str = field(default="corrugation", init=False)
+
+    def validate(self, path: str) -> None:
+        positive(f"{path}.wavelength_m", self.wavelength_m)
+        number(f"{path}.amplitude_m", self.amplitude_m)
+        for k in ("x_start_m", "x_end_m"):
+            if getattr(self, k) is not None:
+                number(f"{path}.{k}", getattr(self, k))
+
+
+SHAPE_TYPES = {"dip": Dip, "bump": Bump, "joint": Joint, "corrugation": Corrugation}
+Shape = Any  # one of SHAPE_TYPES' classes
+
+
+def _init_names(cls):
+    return [f.name for f in dataclasses.fields(cls) if f.init]
+
+
+def shape_from_dict(path: str, d) -> Shape:
+    if isinstance(d, tuple(SHAPE_TYPES.values())):
+        return d
+    if not isinstance(d, dict):
+        raise CaseError(f"{path}: must be a table with a 'type' key, e.g. {{ type = \"dip\", x0_m = 14.0, length_m = 0.5, depth_m = 0.003 }}")
+    kind = d.get("type")
+    choice(f"{path}.type", kind, tuple(SHAPE_TYPES))
+    cls = SHAPE_TYPES[kind]
+    names = _init_names(cls)
+    for k in d:
+        if k != "type" and k not in names:
+            raise CaseError(f"{path}.{k}: unknown key; known keys for {kind!r}: {', '.join(names)}")
+    required = [f.name for f in dataclasses.fields(cls) if f.init and f.default is dataclasses.MISSING]
+    for k in required:
+        if k not in d:
+            raise CaseError(f"{path}.{k}: required for a {kind!r}")
+    for k, v in d.items():
+        if k != "type":
+            number(f"{path}.{k}", v)
+    return cls(**{k: v for k, v in d.items() if k != "type"})
+
+
 IRREGULARITY_TYPES = ("smooth", "samples", "fra", "fra_rad", "german", "sncf", "chinese_hsr")
 RANDOM_TYPES = ("fra", "fra_rad", "german", "sncf", "chinese_hsr")
 LEVELS = {"german": ("low", "high"), "sncf": ("good", "poor")}
-SHAPE_FIELDS = {"dip": ("x0_m", "length_m", "depth_m"), "bump": ("x0_m", "length_m", "height_m"),
-                "joint": ("x0_m", "step_m", "ramp_m"), "corrugation": ("wavelength_m", "amplitude_m", "x_start_m", "x_end_m")}
+INTERPOLATIONS = ("linear", "pchip", "cubic")
 
 
 @dataclass(frozen=True)
@@ -334,9 +297,12 @@ class Irregularity:
     random profile from a spectrum: ``fra``/``fra_rad`` (``fra_class`` 1..6), ``german``
     (``level`` low/high), ``sncf`` (``level`` good/poor), ``chinese_hsr``; generated from ``seed``
     at ``dx_m`` over the wavelength band of the spectrum unless ``wavelength_min_m``/
-    ``wavelength_max_m`` are given. ``shapes``: deterministic defects added on top, tables like
-    ``{type = "dip", x0_m = 14.0, length_m = 0.5, depth_m = 0.003}`` (also ``bump``: height_m;
-    ``joint``: step_m, ramp_m; ``corrugation``: wavelength_m, amplitude_m, x_start_m, x_end_m)."""
+    ``wavelength_max_m`` are given. ``shapes``: deterministic defects added on top (``Dip``,
+    ``Bump``, ``Joint``, ``Corrugation``, or tables like ``{type = "dip", x0_m = 14.0,
+    length_m = 0.5, depth_m = 0.003}``). ``interpolation`` between samples: ``linear`` (the
+    default), ``pchip`` or ``cubic`` (scipy's PchipInterpolator / CubicSpline; smooth samples
+    avoid the kinks of linear interpolation, which excite the contact at the sample-passing
+    frequency v/dx)."""
     type: str = "smooth"
     x_m: Tuple[float, ...] = ()
     r_m: Tuple[float, ...] = ()
@@ -347,36 +313,34 @@ class Irregularity:
     dx_m: float = 0.05
     wavelength_min_m: Optional[float] = None
     wavelength_max_m: Optional[float] = None
-    shapes: Tuple[dict, ...] = ()
+    shapes: Tuple[Shape, ...] = ()
+    interpolation: str = "linear"
 
     def __post_init__(self):
-        object.__setattr__(self, "x_m", _numbers("irregularity.x_m", self.x_m))
-        object.__setattr__(self, "r_m", _numbers("irregularity.r_m", self.r_m))
-        if isinstance(self.shapes, dict) or isinstance(self.shapes, str) or not hasattr(self.shapes, "__iter__"):
+        object.__setattr__(self, "x_m", numbers("irregularity.x_m", self.x_m))
+        object.__setattr__(self, "r_m", numbers("irregularity.r_m", self.r_m))
+        if isinstance(self.shapes, (dict, str, bytes)) or not hasattr(self.shapes, "__iter__"):
             raise CaseError(f"irregularity.shapes = {self.shapes!r}: must be a list of tables, e.g. [{{ type = \"dip\", ... }}]")
-        object.__setattr__(self, "shapes", tuple(dict(s) if isinstance(s, dict) else s for s in self.shapes))
-
-    def __hash__(self):
-        return hash((self.type, self.x_m, self.r_m, self.file, self.fra_class, self.level, self.seed, self.dx_m,
-                     self.wavelength_min_m, self.wavelength_max_m, tuple(tuple(sorted(s.items())) for s in self.shapes)))
+        object.__setattr__(self, "shapes", tuple(shape_from_dict(f"irregularity.shapes[{i}]", s) for i, s in enumerate(self.shapes)))
 
     def validate(self, path: str = "irregularity") -> None:
-        _choice(f"{path}.type", self.type, IRREGULARITY_TYPES)
+        choice(f"{path}.type", self.type, IRREGULARITY_TYPES)
+        choice(f"{path}.interpolation", self.interpolation, INTERPOLATIONS)
         if self.file is not None and not isinstance(self.file, str):
             raise CaseError(f"{path}.file = {self.file!r}: must be a path (a string)")
         if self.type == "samples" and self.file is None:
             if len(self.x_m) < 2 or len(self.x_m) != len(self.r_m):
                 raise CaseError(f"{path}: type 'samples' needs x_m and r_m of equal length >= 2 (got {len(self.x_m)} and {len(self.r_m)}), or a file")
         if self.type in ("fra", "fra_rad"):
-            _choice(f"{path}.fra_class", self.fra_class, (1, 2, 3, 4, 5, 6))
+            choice(f"{path}.fra_class", self.fra_class, (1, 2, 3, 4, 5, 6))
         if self.level is not None:
-            _choice(f"{path}.level", self.level, LEVELS.get(self.type, ()))
+            choice(f"{path}.level", self.level, LEVELS.get(self.type, ()))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise CaseError(f"{path}.seed = {self.seed!r}: must be an integer >= 0")
-        _positive(f"{path}.dx_m", self.dx_m)
+        positive(f"{path}.dx_m", self.dx_m)
         for f in ("wavelength_min_m", "wavelength_max_m"):
             if getattr(self, f) is not None:
-                _positive(f"{path}.{f}", getattr(self, f))
+                positive(f"{path}.{f}", getattr(self, f))
         if self.wavelength_min_m is not None and self.wavelength_max_m is not None and self.wavelength_min_m >= self.wavelength_max_m:
             raise CaseError(f"{path}.wavelength_min_m = {self.wavelength_min_m}: must be < wavelength_max_m = {self.wavelength_max_m}")
         if self.type in RANDOM_TYPES:
@@ -384,39 +348,35 @@ class Irregularity:
             if lo < 2 * self.dx_m:
                 raise CaseError(f"{path}.dx_m = {self.dx_m}: must be <= half the shortest wavelength ({lo} m)")
         for i, sh in enumerate(self.shapes):
-            p = f"{path}.shapes[{i}]"
-            if not isinstance(sh, dict):
-                raise CaseError(f"{p}: must be a table with a 'type' key")
-            kind = sh.get("type")
-            _choice(f"{p}.type", kind, tuple(SHAPE_FIELDS))
-            fields = SHAPE_FIELDS[kind]
-            for k in sh:
-                if k != "type" and k not in fields:
-                    raise CaseError(f"{p}.{k}: unknown key; known keys for {kind!r}: {', '.join(fields)}")
-            required = [f for f in fields if f not in ("ramp_m", "x_start_m", "x_end_m")]
-            for f in required:
-                if f not in sh:
-                    raise CaseError(f"{p}.{f}: required for a {kind!r}")
-            for k in fields:
-                if k in sh:
-                    _num(f"{p}.{k}", sh[k])
-            for k in ("length_m", "wavelength_m"):
-                if k in sh:
-                    _positive(f"{p}.{k}", sh[k])
-            if "ramp_m" in sh:
-                _non_negative(f"{p}.ramp_m", sh["ramp_m"])
+            sh.validate(f"{path}.shapes[{i}]")
 
 
+# ----------------------------------------------------------------------------- solver, output
 CONTACT_LAWS = ("hertz", "linear", "bonded")
 # quasi_static: static equilibrium at the start, with the velocities of that equilibrium moving
-# with the train (no start-up jolt); rest: zero velocities (TTB-2D, DESIGN §2's minimum).
+# with the train (no start-up jolt); rest: zero velocities (TTB-2D).
 INITIAL_STATES = ("quasi_static", "rest")
+
+
+def _default_max_steps() -> int:
+    from . import _core
+    return int(_core.DEFAULT_MAX_STEPS)
+
+
+def _default_min_steps() -> float:
+    from . import _core
+    return float(_core.DEFAULT_MIN_STEPS_PER_DECK_PERIOD)
 
 
 @dataclass(frozen=True)
 class Solver:
     """Time integration (Newmark-β, average acceleration by default) and contact law.
-    ``approach_m``: distance of the front axle before the first deck at t = 0 (negative: on it)."""
+    ``approach_m``: distance of the front axle before the first deck at t = 0 (negative: on it).
+    ``contact_stiffness_N_per_m``: the linear/bonded law's stiffness (default: the Hertz tangent
+    at each wheel's static load). ``max_steps``: a run needing more time steps is refused before
+    it starts (a guard against a dt or speed typo); raise it to run such a case anyway.
+    ``min_steps_per_deck_period``: a dt resolving the lowest deck mode with fewer steps is refused
+    (0 turns the check off, e.g. for a static check on a deliberately rigid deck)."""
     dt_s: float = 0.001
     contact: str = "hertz"
     contact_stiffness_N_per_m: Optional[float] = None
@@ -428,44 +388,53 @@ class Solver:
     newmark_gamma: float = 0.5
     record_every: int = 1
     initial_state: str = "quasi_static"
+    max_steps: int = field(default_factory=_default_max_steps)
+    min_steps_per_deck_period: float = field(default_factory=_default_min_steps)
 
     def validate(self, path: str = "solver") -> None:
-        _choice(f"{path}.initial_state", self.initial_state, INITIAL_STATES)
-        _positive(f"{path}.dt_s", self.dt_s)
-        _choice(f"{path}.contact", self.contact, CONTACT_LAWS)
+        from . import _core
+        choice(f"{path}.initial_state", self.initial_state, INITIAL_STATES)
+        positive(f"{path}.dt_s", self.dt_s)
+        choice(f"{path}.contact", self.contact, CONTACT_LAWS)
         if self.contact_stiffness_N_per_m is not None:
-            _positive(f"{path}.contact_stiffness_N_per_m", self.contact_stiffness_N_per_m)
-        _positive(f"{path}.wheel_radius_m", self.wheel_radius_m)
-        _num(f"{path}.approach_m", self.approach_m)
-        _non_negative(f"{path}.departure_m", self.departure_m)
-        _non_negative(f"{path}.free_vibration_s", self.free_vibration_s)
-        _positive(f"{path}.newmark_beta", self.newmark_beta)
-        _positive(f"{path}.newmark_gamma", self.newmark_gamma)
-        if self.newmark_gamma < 0.5 or self.newmark_beta < 0.25 * (0.5 + self.newmark_gamma) ** 2 - 1e-12:
-            raise CaseError(f"{path}.newmark_beta = {self.newmark_beta}, newmark_gamma = {self.newmark_gamma}: "
-                            "allowed are gamma >= 0.5 and beta >= (gamma + 0.5)^2 / 4 (unconditionally stable)")
-        _int_at_least(f"{path}.record_every", self.record_every, 1)
+            positive(f"{path}.contact_stiffness_N_per_m", self.contact_stiffness_N_per_m)
+        positive(f"{path}.wheel_radius_m", self.wheel_radius_m)
+        number(f"{path}.approach_m", self.approach_m)
+        non_negative(f"{path}.departure_m", self.departure_m)
+        non_negative(f"{path}.free_vibration_s", self.free_vibration_s)
+        number(f"{path}.newmark_beta", self.newmark_beta)
+        number(f"{path}.newmark_gamma", self.newmark_gamma)
+        msg = _core.newmark_stability_error(float(self.newmark_beta), float(self.newmark_gamma))
+        if msg:
+            raise CaseError(msg)
+        integer_at_least(f"{path}.record_every", self.record_every, 1)
+        integer_at_least(f"{path}.max_steps", self.max_steps, 1)
+        non_negative(f"{path}.min_steps_per_deck_period", self.min_steps_per_deck_period)
 
 
 @dataclass(frozen=True)
 class Output:
     """``sections_m``: deck sections (m from the first deck's start) recorded every step; the
-    default is every span's quarter points and midspan. Midspans are always recorded."""
+    default is every span's quarter points and midspan. Midspans are always recorded.
+    ``full_field``: also record every infrastructure DOF's displacement and velocity."""
     sections_m: Optional[Tuple[float, ...]] = None
     full_field: bool = False
 
     def __post_init__(self):
         if self.sections_m is not None:
-            object.__setattr__(self, "sections_m", _numbers("output.sections_m", self.sections_m))
+            object.__setattr__(self, "sections_m", numbers("output.sections_m", self.sections_m))
 
     def validate(self, path: str = "output", bridge: Optional[Bridge] = None) -> None:
-        if not isinstance(self.full_field, bool):
-            raise CaseError(f"{path}.full_field = {self.full_field!r}: must be true or false")
+        boolean(f"{path}.full_field", self.full_field)
         if self.sections_m is not None:
             for i, x in enumerate(self.sections_m):
-                _num(f"{path}.sections_m[{i}]", x)
+                number(f"{path}.sections_m[{i}]", x)
                 if bridge is not None and not (0.0 <= x <= bridge.length_m):
                     raise CaseError(f"{path}.sections_m[{i}] = {x}: must lie on the bridge, 0 .. {bridge.length_m} m")
+
+
+# ----------------------------------------------------------------------------- case
+TABLES = ("train", "track", "bridge", "irregularity", "solver", "output")
 
 
 @dataclass(frozen=True)
@@ -505,9 +474,109 @@ class Case:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Case":
-        from .config import case_from_dict
         return case_from_dict(d)
 
     def to_dict(self) -> dict:
-        from .config import case_to_dict
         return case_to_dict(self)
+
+
+# ----------------------------------------------------------------------------- dict conversion
+def _check_keys(path: str, table, allowed) -> None:
+    if not isinstance(table, dict):
+        raise CaseError(f"{path}: must be a table, got {type(table).__name__} {table!r}")
+    for k in table:
+        if k not in allowed:
+            raise CaseError(f"{path}.{k}: unknown key; known keys: {', '.join(allowed)}")
+
+
+def _coerce(v):
+    return tuple(_coerce(x) for x in v) if isinstance(v, list) else v
+
+
+def _build(cls, path: str, table: Dict[str, Any], **fixed):
+    """``cls(**table)`` with unknown keys refused and field errors given the table's path."""
+    names = [n for n in _init_names(cls) if n not in fixed]
+    _check_keys(path, table, names)
+    kwargs = {k: _coerce(v) for k, v in table.items()}
+    kwargs.update(fixed)
+    try:
+        return cls(**kwargs)
+    except CaseError as e:
+        # Checks inside a dataclass know the field, not where the table sits.
+        msg = str(e)
+        root = path.split(".")[0]
+        raise CaseError(msg if msg.startswith(root) or msg.startswith("presets") else f"{path}.{msg}") from None
+
+
+def vehicle_from_dict(path: str, t) -> Vehicle:
+    if isinstance(t, tuple(VEHICLE_TYPES.values())):
+        return t
+    if not isinstance(t, dict):
+        raise CaseError(f"{path}: must be a table with a 'type' key, got {t!r}")
+    typ = t.get("type")
+    if typ not in VEHICLE_TYPES:
+        raise CaseError(f"{path}.type = {typ!r}: unknown vehicle type; allowed: {', '.join(map(repr, VEHICLE_TYPES))}")
+    return _build(VEHICLE_TYPES[typ], path, {k: v for k, v in t.items() if k != "type"})
+
+
+def train_from_dict(t: Dict[str, Any]) -> Train:
+    _check_keys("train", t, _init_names(Train))
+    kw = {k: v for k, v in t.items() if k in ("preset", "cars", "speed_kmh")}
+    if "car" in t:
+        preset = presets.TRAINS.get(t.get("preset", "cat_linh_ha_dong"), {})
+        kw["car"] = _build(Car, "train.car", {**preset.get("car", {}), **_checked_table("train.car", t["car"])})
+    if "vehicles" in t:
+        if not isinstance(t["vehicles"], (list, tuple)):
+            raise CaseError(f"train.vehicles: must be a list of tables, got {t['vehicles']!r}")
+        kw["vehicles"] = tuple(vehicle_from_dict(f"train.vehicles[{i}]", v) for i, v in enumerate(t["vehicles"]))
+    return _build(Train, "train", kw)
+
+
+def _checked_table(path, t):
+    if not isinstance(t, dict):
+        raise CaseError(f"{path}: must be a table, got {type(t).__name__} {t!r}")
+    return t
+
+
+def irregularity_from_dict(t: Dict[str, Any]) -> Irregularity:
+    _check_keys("irregularity", t, _init_names(Irregularity))
+    shapes = t.get("shapes", ())
+    if isinstance(shapes, (dict, str)) or not hasattr(shapes, "__iter__"):
+        raise CaseError(f"irregularity.shapes = {shapes!r}: must be a list of tables, e.g. [{{ type = \"dip\", ... }}]")
+    kw = dict(t)
+    kw["shapes"] = tuple(shape_from_dict(f"irregularity.shapes[{i}]", s) for i, s in enumerate(shapes))
+    return _build(Irregularity, "irregularity", {k: v for k, v in kw.items() if k != "shapes"}, shapes=kw["shapes"])
+
+
+def case_from_dict(d: Dict[str, Any]) -> Case:
+    """Build a Case from the content of a case file (a dict of tables)."""
+    _check_keys("case", d, TABLES)
+    return Case(
+        train=train_from_dict(d.get("train", {})),
+        track=_build(Track, "track", d.get("track", {})),
+        bridge=_build(Bridge, "bridge", d.get("bridge", {})),
+        irregularity=irregularity_from_dict(d.get("irregularity", {})),
+        solver=_build(Solver, "solver", d.get("solver", {})),
+        output=_build(Output, "output", d.get("output", {})),
+    )
+
+
+def _plain(v):
+    """Plain data (dicts, lists, numbers, strings) of a schema value; None fields left out
+    (they mean 'default'); tables with a ``type`` (vehicles, shapes) carry it first."""
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    if dataclasses.is_dataclass(v):
+        d = {n: _plain(getattr(v, n)) for n in _init_names(type(v)) if getattr(v, n) is not None}
+        if hasattr(v, "type") and not isinstance(v, Irregularity):
+            d = {"type": v.type, **d}
+        return d
+    return v
+
+
+def case_to_dict(case: Case) -> Dict[str, Any]:
+    """The fully resolved case as plain data; ``case_from_dict`` reads it back to an equal Case."""
+    out = {name: _plain(getattr(case, name)) for name in TABLES}
+    if "car" in out["train"]:
+        out["train"]["car"].pop("type", None)
+    return out

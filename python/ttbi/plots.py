@@ -51,9 +51,29 @@ def irregularity_figure(x_m, r_m, spectrum=None, path: str = "irregularity.png",
     return _save(fig, os.fspath(path))
 
 
+def describe_case(case) -> str:
+    """One line naming what a figure shows: speed, track, bridge, irregularity, contact law."""
+    irr = case.irregularity
+    if irr.type in ("fra", "fra_rad"):
+        ir = f"FRA class {irr.fra_class} ({irr.type}), seed {irr.seed}"
+    elif irr.type in ("german", "sncf"):
+        ir = f"{irr.type} {irr.level or ('low' if irr.type == 'german' else 'good')}, seed {irr.seed}"
+    elif irr.type == "chinese_hsr":
+        ir = f"Chinese HSR spectrum, seed {irr.seed}"
+    elif irr.type == "samples":
+        ir = "measured samples" + (f" ({os.path.basename(irr.file)})" if irr.file else "")
+    else:
+        ir = "smooth track"
+    if irr.shapes:
+        ir += " + " + ", ".join(sh.type for sh in irr.shapes)
+    b = case.bridge
+    spans = f"{len(b.spans_m)} x {b.spans_m[0]:g} m" if len(set(b.spans_m)) == 1 else "+".join(f"{x:g}" for x in b.spans_m) + " m"
+    return (f"{case.train.speed_kmh:g} km/h, {case.track.preset} track, {spans}{' continuous' if b.continuous else ''}, "
+            f"{ir}, {case.solver.contact} contact")
+
+
 def _label(res) -> str:
-    c = res.case
-    return f"{c.train.speed_kmh:g} km/h, track {c.track.preset}, {len(c.bridge.spans_m)} span(s), contact {c.solver.contact}"
+    return describe_case(res.case)
 
 
 def deck_response_figure(res, path) -> str:
@@ -76,33 +96,54 @@ def deck_response_figure(res, path) -> str:
     return _save(fig, os.fspath(path))
 
 
+def _on_bridge_intervals(res):
+    """Time intervals (s) during which any wheel is over a deck."""
+    L = res.case.bridge.length_m
+    on = ((res.wheel_x >= 0.0) & (res.wheel_x <= L)).any(axis=1)
+    if not on.any():
+        return []
+    idx = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    return [(res.t[i], res.t[min(j, res.t.size) - 1]) for i, j in zip(idx[::2], idx[1::2])]
+
+
 def contact_force_figure(res, path, against: str = "time") -> str:
-    """Contact force (kN) of every wheelset against time or against the wheelset position,
-    with the static wheel loads marked and the decks shaded (seed Figs. 10 and 11)."""
+    """Contact force (kN) against time or wheelset position (seed Figs. 10 and 11): the
+    envelope over all wheelsets in contact, the front wheelset of every vehicle, the static
+    wheel loads (dashed); decks (position) or the train on the bridge (time) shaded."""
     fig, ax = plt.subplots(figsize=(10, 5))
     f = res.contact_force / 1e3
-    n_w = f.shape[1]
-    cmap = plt.get_cmap("viridis")
-    for w in range(n_w):
-        x = res.t if against == "time" else res.wheel_x[:, w]
-        ax.plot(x, f[:, w], lw=0.6, color=cmap(w / max(1, n_w - 1)), label=f"wheelset {w + 1}" if n_w <= 8 else None)
-    for q in sorted(set(np.round(res.static_contact_force / 1e3, 3))):
+    inter = np.flatnonzero(res.interacting)
+    vehicle_of = np.asarray(res.facts["wheel_vehicle"]) if res.facts else np.zeros(f.shape[1], int)
+    fronts = [w for w in inter if w == inter[0] or vehicle_of[w] != vehicle_of[w - 1]]
+    if against == "time":
+        if inter.size:
+            ax.fill_between(res.t, f[:, inter].min(axis=1), f[:, inter].max(axis=1), color="0.75", lw=0,
+                            label=f"envelope of the {inter.size} wheelsets in contact")
+        for k, w in enumerate(fronts):
+            ax.plot(res.t, f[:, w], lw=0.7, color=plt.get_cmap("tab10")(k % 10), label=f"wheelset {w + 1} (front of vehicle {vehicle_of[w] + 1})")
+        for i, (t0, t1) in enumerate(_on_bridge_intervals(res)):
+            ax.axvspan(t0, t1, color="lightsteelblue", alpha=0.35, zorder=0, label="train on the bridge" if i == 0 else None)
+        ax.set_xlabel("time (s)")
+    else:
+        for x0, L in zip(res.case.bridge.span_starts_m, res.case.bridge.spans_m):
+            ax.axvspan(x0, x0 + L, color="lightsteelblue", alpha=0.35, zorder=0)
+        if inter.size:
+            lo, hi = np.nanmax(res.wheel_x[0, inter]), np.nanmin(res.wheel_x[-1, inter])
+            if hi > lo:
+                grid = np.linspace(lo, hi, 4000)
+                g = np.array([np.interp(grid, res.wheel_x[:, w], f[:, w]) for w in inter])
+                ax.fill_between(grid, g.min(axis=0), g.max(axis=0), color="0.75", lw=0,
+                                label=f"envelope of the {inter.size} wheelsets in contact")
+        for k, w in enumerate(fronts):
+            ax.plot(res.wheel_x[:, w], f[:, w], lw=0.7, color=plt.get_cmap("tab10")(k % 10), label=f"wheelset {w + 1} (front of vehicle {vehicle_of[w] + 1})")
+        ax.set_xlabel("wheelset position x (m) from the first deck's start; decks shaded")
+    for q in sorted(set(np.round(res.static_contact_force[inter] / 1e3, 3))) if inter.size else []:
         ax.axhline(q, color="k", ls="--", lw=0.8)
     ax.text(0.01, 0.02, "dashed: static wheel load", transform=ax.transAxes, fontsize=8)
-    if against == "position":
-        for x0, L in zip(res.case.bridge.span_starts_m, res.case.bridge.spans_m):
-            ax.axvspan(x0, x0 + L, color="0.9", zorder=0)
-        ax.set_xlabel("wheelset position x (m), deck(s) shaded")
-    else:
-        ax.set_xlabel("time (s)")
     ax.set_ylabel("contact force (kN), compression +")
-    ax.set_title(f"Wheel-rail contact force — {_label(res)}")
+    ax.set_title(f"Wheel-rail contact force\n{_label(res)}", fontsize=10)
     ax.grid(alpha=0.3)
-    if n_w <= 8:
-        ax.legend(fontsize=7, ncol=4)
-    else:
-        sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(1, n_w))
-        fig.colorbar(sm, ax=ax, label="wheelset (1 = front)")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
     fig.tight_layout()
     return _save(fig, os.fspath(path))
 
@@ -123,59 +164,64 @@ def body_acceleration_figure(res, path) -> str:
     return _save(fig, os.fspath(path))
 
 
-def model_sketch(case, path) -> str:
-    """The model to scale along x (vertical layout schematic): the train at its start position
-    with its axles, the track zones and their support chains, the decks and their supports."""
-    from .simulate import wheel_travel_m
-    from .model import MovingForce, vehicle_length_m
-    b, t, s = case.bridge, case.track, case.solver
-    fig, ax = plt.subplots(figsize=(12, 4))
-    lo, hi = wheel_travel_m(case)
-    # Decks and supports.
-    for i, (x0, L) in enumerate(zip(b.span_starts_m, b.spans_m)):
-        ax.add_patch(plt.Rectangle((x0, -1.6), L, 0.5, color="0.55"))
-        ax.text(x0 + L / 2, -1.35, f"deck {i + 1}: {L:g} m", ha="center", va="center", fontsize=8, color="w")
-    sup_x = [0.0] + list(np.cumsum(b.spans_m)) if b.continuous else [x for x0, L in zip(b.span_starts_m, b.spans_m) for x in (x0, x0 + L)]
-    marker = "^" if b.support_vertical_stiffness_N_per_m is None else "v"
-    ax.plot(sup_x, [-1.75] * len(sup_x), marker, color="k", ms=8, ls="none",
-            label="supports (rigid)" if marker == "^" else "supports (elastic)")
-    # Track zones.
+def model_sketch(case, path, facts=None) -> str:
+    """The model to scale along x (vertical layout schematic), as the core resolved it: the
+    train at its start position with its axles, the sleepers and the support chains on the
+    embankment and on the decks, the decks with their joints and bearings (rigid or elastic),
+    continuity over intermediate supports."""
+    from .simulate import resolve
+    facts = resolve(case) if facts is None else facts
+    b, t = case.bridge, case.track
+    fig, ax = plt.subplots(figsize=(12, 4.2))
+    lo, hi = facts["wheel_travel_m"]
+    for i, dk in enumerate(facts["decks"]):
+        x0, L = dk["x_start_m"], dk["length_m"]
+        ax.add_patch(plt.Rectangle((x0, -1.6), L, 0.5, facecolor="0.55", edgecolor="k", lw=0.6))
+        ax.text(x0 + L / 2, -1.35, f"deck {i + 1}: {L:g} m, f1 = {dk['frequencies_Hz'][0]:.2f} Hz", ha="center", va="center", fontsize=7, color="w")
+        for s_ in dk["supports"]:
+            rigid = s_["vertical_stiffness_N_per_m"] is None
+            ax.plot([s_["x_m"]], [-1.75], "^" if rigid else "v", color="k" if rigid else "C1", ms=8, ls="none")
+        if i > 0:
+            ax.plot([x0, x0], [-1.65, -1.05], color="r", lw=1.5)
+    ax.plot([], [], "^", color="k", ls="none", label="rigid bearing")
+    if b.support_vertical_stiffness_N_per_m is not None:
+        ax.plot([], [], "v", color="C1", ls="none", label="elastic bearing")
+    if len(facts["decks"]) > 1:
+        ax.plot([], [], color="r", lw=1.5, label="deck joint (decks coupled through the track only)")
+    if b.continuous and len(b.spans_m) > 1:
+        ax.text(b.length_m / 2, -2.0, "one continuous deck over all supports", fontsize=7, ha="center", va="center")
+    L = b.length_m
     if t.preset != "none":
         ax.plot([lo, hi], [-0.55, -0.55], color="k", lw=2, label="rail")
-        ax.add_patch(plt.Rectangle((lo, -1.0), 0 - lo, 0.3, color="tan", alpha=0.7))
-        ax.add_patch(plt.Rectangle((b.length_m, -1.0), hi - b.length_m, 0.3, color="tan", alpha=0.7))
-        ax.text(lo + 1, -0.85, "embankment: pad-sleeper-ballast-sub-ballast-ground", fontsize=7, va="center")
-        chain = {"ballasted": "ballasted: pad-sleeper-ballast-sub-ballast-deck", "ballastless": "ballastless: pad-sleeper-USP-deck",
-                 "ballast_mass_on_deck": "pad-sleeper-ballast-deck (+ballast mass on deck)"}[t.preset]
-        ax.add_patch(plt.Rectangle((0, -1.0), b.length_m, 0.3, color="lightsteelblue", alpha=0.8))
-        ax.text(b.length_m / 2, -2.0, f"on the bridge: {chain}", fontsize=7, ha="center", va="center")
+        xs = np.asarray(facts["sleeper_x_m"])
+        on = np.asarray([d is not None for d in facts["sleeper_deck"]])
+        keep = (xs >= lo - 1) & (xs <= hi + 1)
+        ax.plot(xs[keep & ~on], np.full((keep & ~on).sum(), -0.7), "s", color="saddlebrown", ms=2.5, ls="none")
+        ax.plot(xs[keep & on], np.full((keep & on).sum(), -0.7), "s", color="navy", ms=2.5, ls="none",
+                label=f"sleepers (first {xs[on].min() - facts['decks'][0]['x_start_m']:.3g} m from each deck's left support)" if on.any() else None)
+        ax.add_patch(plt.Rectangle((lo, -1.0), 0 - lo, 0.2, color="tan", alpha=0.7))
+        ax.add_patch(plt.Rectangle((L, -1.0), hi - L, 0.2, color="tan", alpha=0.7))
+        name = lambda chain: "-".join([l["name"] + ("-" + l["mass_name"] if l["mass_name"] else "") for l in chain])
+        ax.text(lo + 1, -0.9, "embankment: rail-" + name(facts["embankment_chain"]) + "-ground", fontsize=7, va="center")
+        ax.add_patch(plt.Rectangle((0, -1.0), L, 0.2, color="lightsteelblue", alpha=0.8))
+        extra = f" (+{facts['deck_added_mass_kg_per_m']:.0f} kg/m on the deck)" if facts["deck_added_mass_kg_per_m"] else ""
+        ax.text(L / 2, -0.9, f"{t.preset}: rail-" + name(facts["bridge_chain"]) + "-deck" + extra, fontsize=7, ha="center", va="center")
     else:
         ax.plot([lo, 0], [-1.1, -1.1], color="k", lw=2, label="rigid ground")
-        ax.plot([b.length_m, hi], [-1.1, -1.1], color="k", lw=2)
-    # Train at its start position.
-    front = -s.approach_m
-    offsets, x_front = [], 0.0
-    for v in case.train.resolved_vehicles:
-        offsets += [x_front + o for o in v.axle_offsets_m]
-        x_front += vehicle_length_m(v)
-    first = min(offsets)
-    x_car = 0.0
-    for k, v in enumerate(case.train.resolved_vehicles):
-        L = vehicle_length_m(v)
-        x_start = front + first - x_car
-        ax.add_patch(plt.Rectangle((x_start - max(L, 0.5), 0.1), max(L, 0.5) * 0.97, 0.8, color="C0" if not isinstance(v, MovingForce) else "C3", alpha=0.6))
-        for o in v.axle_offsets_m:
-            ax.plot(x_start - o, -0.3, "o", color="k", ms=4)
-        x_car += L
+        ax.plot([L, hi], [-1.1, -1.1], color="k", lw=2)
+    for k, veh in enumerate(facts["vehicles"]):
+        front, length = veh["front_x0_m"], max(veh["length_m"], 0.5)
+        ax.add_patch(plt.Rectangle((front - length, 0.1), length * 0.97, 0.8, color="C0" if veh["interacts"] else "C3", alpha=0.6))
+    ax.plot(facts["wheel_x0_m"], [-0.3] * len(facts["wheel_x0_m"]), "o", color="k", ms=4, ls="none", label="axles at t = 0")
     span = hi - lo
+    front = max(facts["wheel_x0_m"])
     ax.annotate("direction of travel", xy=(front + 0.12 * span, 1.2), xytext=(front, 1.2), arrowprops=dict(arrowstyle="->", lw=1.5), fontsize=8, va="center")
     ax.set_xlim(lo - 2, hi + 2)
     ax.set_ylim(-2.2, 1.6)
     ax.set_yticks([])
     ax.set_xlabel("x (m) from the first deck's start (vertical: schematic)")
-    ax.set_title(f"Model sketch — {len(case.train.resolved_vehicles)} vehicle(s) at t = 0, {case.train.speed_kmh:g} km/h, "
-                 f"track '{t.preset}', {len(b.spans_m)} deck(s){' (continuous)' if b.continuous else ''}")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"Model sketch — {len(facts['vehicles'])} vehicle(s) at t = 0; {describe_case(case)}", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7, ncol=2)
     fig.tight_layout()
     return _save(fig, os.fspath(path))
 
@@ -188,7 +234,7 @@ def standard_figures(res, out_dir) -> list:
         contact_force_figure(res, os.path.join(out_dir, "contact_force_time.png"), "time"),
         contact_force_figure(res, os.path.join(out_dir, "contact_force_position.png"), "position"),
         body_acceleration_figure(res, os.path.join(out_dir, "body_acceleration.png")),
-        model_sketch(res.case, os.path.join(out_dir, "model_sketch.png")),
+        model_sketch(res.case, os.path.join(out_dir, "model_sketch.png"), res.facts),
     ]
     if res.profile_x_m.size:
         from .irregularity import target_spectrum

@@ -1,5 +1,8 @@
-"""Cited model data. Every number here is from ``shared/reference/seed_case.md`` (the Cat Linh –
-Ha Dong paper's Tables 1–5) unless a comment names another source. SI units throughout."""
+"""Cited model data. Every number here is from the seed paper's Tables 1–5 (the Cat Linh – Ha
+Dong case, reproduced in docs/seed_case.md) unless a comment names another source. SI units.
+
+A train preset is either ``car`` (a car table) with ``cars`` copies end to end, or ``vehicles``
+(a list of vehicle tables as in case files); ``speed_kmh`` is its default speed."""
 from __future__ import annotations
 
 # Train, seed Table 1 (one car; 4 cars end to end, 19.52 m each).

@@ -9,7 +9,8 @@ from typing import Dict, List
 
 import numpy as np
 
-from .model import Case, MovingForce
+from .errors import CaseError
+from .model import Case
 
 
 class BridgeResponse:
@@ -20,6 +21,9 @@ class BridgeResponse:
         self._d, self._v, self._a, self._m, self._s = disp, vel, acc, moment, shear
 
     def _col(self, x: float) -> int:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise TypeError(f"x = {x!r}: give the section's position in m from the first deck's start (a number); "
+                            f"recorded: {', '.join(f'{s:g}' for s in self.sections_m)}")
         k = np.flatnonzero(np.abs(self.sections_m - x) < 1e-6)
         if k.size == 0:
             raise KeyError(f"x = {x} m is not a recorded deck section; recorded: {', '.join(f'{s:g}' for s in self.sections_m)} "
@@ -48,13 +52,13 @@ class BridgeResponse:
 
 
 class VehicleResponse:
-    """Vehicle DOF histories: displacement (m or rad), velocity, acceleration, shape (n_t, n_dof)."""
+    """Vehicle DOF histories, like ``BridgeResponse``: ``displacement(dof)`` (m or rad, up /
+    nose-up positive), ``velocity(dof)``, ``acceleration(dof)`` for a DOF name such as
+    ``"vehicle0.body_z"`` give shape (n_t,); without a name, every DOF: (n_t, n_dof)."""
 
     def __init__(self, names, disp, vel, acc, body_dofs):
         self.dof_names: List[str] = list(names)
-        self.displacement = disp
-        self.velocity = vel
-        self.acceleration = acc
+        self._d, self._v, self._a = disp, vel, acc
         self.body_dofs = list(body_dofs)
 
     def dof(self, name: str) -> int:
@@ -63,17 +67,31 @@ class VehicleResponse:
         except ValueError:
             raise KeyError(f"unknown vehicle DOF {name!r}; known: {', '.join(self.dof_names)}") from None
 
+    def _pick(self, a: np.ndarray, dof):
+        return a if dof is None else a[:, self.dof(dof)]
+
+    def displacement(self, dof: str = None) -> np.ndarray:
+        return self._pick(self._d, dof)
+
+    def velocity(self, dof: str = None) -> np.ndarray:
+        return self._pick(self._v, dof)
+
+    def acceleration(self, dof: str = None) -> np.ndarray:
+        return self._pick(self._a, dof)
+
     @property
     def body_acceleration(self) -> np.ndarray:
         """Bounce acceleration (m/s²) of every car body / sprung mass, shape (n_t, n_bodies)."""
-        return self.acceleration[:, self.body_dofs]
+        return self._a[:, self.body_dofs]
 
 
 class Result:
     """One passage. Arrays are per recorded time step (``t``, s)."""
 
-    def __init__(self, case: Case, raw: Dict, wall_time_s: float):
+    def __init__(self, case: Case, raw: Dict, wall_time_s: float, facts: Dict = None):
         self.case = case
+        # The core's resolved facts of the model (ttbi.resolve); None for a result read from file.
+        self.facts = facts
         self.wall_time_s = wall_time_s
         self.info = dict(raw["info"])
         self.t: np.ndarray = raw["t"]
@@ -92,10 +110,7 @@ class Result:
         self.profile_r_m: np.ndarray = np.asarray(raw.get("profile_r", np.zeros(0)))
         self.full_displacement = raw.get("full_displacement")
         self.full_velocity = raw.get("full_velocity")
-        inter = []
-        for v in case.train.resolved_vehicles:
-            inter += [not isinstance(v, MovingForce)] * len(v.axle_offsets_m)
-        self.interacting = np.asarray(inter, dtype=bool)
+        self.interacting = np.asarray(raw["wheel_interacts"], dtype=bool)
 
     @property
     def n_dof(self) -> int:
@@ -161,21 +176,25 @@ class Result:
                 "deck_acceleration": v(("time", "section"), self.bridge._a, "m/s2", "deck vertical acceleration"),
                 "bending_moment": v(("time", "section"), self.bridge._m, "N m", "deck bending moment, sagging positive"),
                 "shear_force": v(("time", "section"), self.bridge._s, "N", "deck shear force dM/dx"),
-                "vehicle_displacement": v(("time", "vehicle_dof"), self.vehicle.displacement, "m or rad", "vehicle DOF displacement, up / nose-up positive"),
-                "vehicle_velocity": v(("time", "vehicle_dof"), self.vehicle.velocity, "m/s or rad/s", "vehicle DOF velocity"),
-                "vehicle_acceleration": v(("time", "vehicle_dof"), self.vehicle.acceleration, "m/s2 or rad/s2", "vehicle DOF acceleration"),
+                "vehicle_displacement": v(("time", "vehicle_dof"), self.vehicle.displacement(), "m or rad", "vehicle DOF displacement, up / nose-up positive"),
+                "vehicle_velocity": v(("time", "vehicle_dof"), self.vehicle.velocity(), "m/s or rad/s", "vehicle DOF velocity"),
+                "vehicle_acceleration": v(("time", "vehicle_dof"), self.vehicle.acceleration(), "m/s2 or rad/s2", "vehicle DOF acceleration"),
                 "static_contact_force": v(("wheelset",), self.static_contact_force, "N", "contact force of the static initial state"),
                 "interacting": v(("wheelset",), self.interacting.astype(np.int8), "1", "1 = wheelset in contact, 0 = moving force"),
                 "profile_r": v(("profile_sample",), self.profile_r_m, "m", "irregularity samples used by the run"),
                 "profile_x": v(("profile_sample",), self.profile_x_m, "m", "positions of the irregularity samples"),
             },
             coords={
-                "time": ("time", self.t, {"units": "s", "long_name": "time"}),
-                "wheelset": ("wheelset", np.arange(self.contact_force.shape[1])),
+                "time": ("time", self.t, {"units": "s", "long_name": "time from the start of the run"}),
+                "wheelset": ("wheelset", np.arange(1, self.contact_force.shape[1] + 1, dtype=np.int32),
+                             {"units": "1", "long_name": "wheelset number, 1 = front of the train (as in the figures)"}),
                 "wheel_offset": ("wheelset", self.wheel_offsets_m, {"units": "m", "long_name": "offset behind the front axle"}),
                 "section": ("section", self.bridge.sections_m, {"units": "m", "long_name": "deck section x from the first deck's start"}),
-                "vehicle_dof": ("vehicle_dof", np.array(self.vehicle.dof_names, dtype=object)),
-                "body_dof": ("body", np.asarray(self.vehicle.body_dofs, dtype=np.int32)),
+                "vehicle_dof": ("vehicle_dof", np.array(self.vehicle.dof_names, dtype=object),
+                                {"long_name": "vehicle DOF, vehicle<i>.<name>, i = 0 front vehicle"}),
+                "body_dof": ("body", np.asarray(self.vehicle.body_dofs, dtype=np.int32),
+                             {"long_name": "index into vehicle_dof of each body bounce DOF"}),
+                "profile_sample": ("profile_sample", np.arange(self.profile_x_m.size, dtype=np.int32), {"long_name": "irregularity sample index"}),
             },
             attrs={
                 "title": "ttbi train-track-bridge interaction result",
@@ -189,15 +208,18 @@ class Result:
         return ds
 
     def to_netcdf(self, path) -> None:
-        """Write a netCDF file (via xarray, netCDF3 format; written to a temporary file, then
-        renamed, so an existing file is never left half-written). ``ttbi.load_result`` reads it."""
+        """Write a compressed netCDF-4 file (xarray with h5netcdf, zlib level 4, float64 kept
+        exact; written to a temporary file, then renamed, so an existing file is never left
+        half-written). The folder must exist. ``ttbi.load_result`` reads it."""
         path = os.fspath(path)
         d = os.path.dirname(os.path.abspath(path))
-        os.makedirs(d, exist_ok=True)
+        _require_dir(d, path)
         fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".nc", dir=d)
         os.close(fd)
         try:
-            self.to_xarray().to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT")
+            ds = self.to_xarray()
+            enc = {k: {"zlib": True, "complevel": 4} for k, var in ds.data_vars.items() if var.dtype.kind in "fi" and var.size > 1}
+            ds.to_netcdf(tmp, engine="h5netcdf", encoding=enc)
             from .io import publish
             publish(tmp, path)
         except BaseException:
@@ -219,6 +241,7 @@ class Result:
             "vehicle_dof_names": [str(x) for x in ds["vehicle_dof"].values], "vehicle_displacement": g("vehicle_displacement"),
             "vehicle_velocity": g("vehicle_velocity"), "vehicle_acceleration": g("vehicle_acceleration"),
             "body_dofs": [int(b) for b in ds["body_dof"].values], "profile_x": g("profile_x"), "profile_r": g("profile_r"),
+            "wheel_interacts": g("interacting").astype(bool),
         }
         return cls(case=case, raw=raw, wall_time_s=float(ds.attrs.get("wall_time_s", 0.0)))
 
@@ -232,24 +255,34 @@ class Result:
             cols[f"deck_acceleration_mps2@x={x:g}m"] = self.bridge._a[:, k]
             cols[f"bending_moment_Nm@x={x:g}m"] = self.bridge._m[:, k]
         for w in range(self.contact_force.shape[1]):
-            cols[f"contact_force_N[wheelset {w}]"] = self.contact_force[:, w]
+            cols[f"contact_force_N[wheelset {w + 1}]"] = self.contact_force[:, w]
         for w in range(self.contact_force.shape[1]):
-            cols[f"wheel_x_m[wheelset {w}]"] = self.wheel_x[:, w]
+            cols[f"wheel_x_m[wheelset {w + 1}]"] = self.wheel_x[:, w]
         for k, name in enumerate(self.vehicle.dof_names):
             unit = "rad" if "pitch" in name else "m"
-            cols[f"{name}_{unit}"] = self.vehicle.displacement[:, k]
-            cols[f"{name}_acceleration_{unit}ps2"] = self.vehicle.acceleration[:, k]
+            cols[f"{name}_{unit}"] = self.vehicle._d[:, k]
+            cols[f"{name}_acceleration_{unit}ps2"] = self.vehicle._a[:, k]
         df = pd.DataFrame(cols, index=pd.Index(self.t, name="time_s"))
         return df
 
     def to_csv(self, path) -> None:
+        """Write the histories as CSV (atomically; the folder must exist)."""
         from .io import atomic_write_bytes
-        atomic_write_bytes(os.fspath(path), self.to_dataframe().to_csv().encode("utf-8"))
+        path = os.fspath(path)
+        _require_dir(os.path.dirname(os.path.abspath(path)), path)
+        atomic_write_bytes(path, self.to_dataframe().to_csv().encode("utf-8"))
+
+
+def _require_dir(d: str, path: str) -> None:
+    # Never create folders silently (a typo would scatter results over the filesystem).
+    if not os.path.isdir(d):
+        raise FileNotFoundError(f"{path}: the folder {d} does not exist; create it first")
 
 
 def load_result(path) -> Result:
     """Read a result written by ``Result.to_netcdf``."""
     import xarray as xr
-    with xr.open_dataset(os.fspath(path), engine="scipy") as ds:
+    path = os.fspath(path)
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
         ds.load()
         return Result.from_xarray(ds)

@@ -1,0 +1,168 @@
+//! The resolved model as plain facts for the Python layer (plots, summaries, checks, guards):
+//! one owner for wheel positions, static loads, support chains, deck frequencies and the run's
+//! size. Serialized to JSON by the bindings.
+use serde::Serialize;
+
+use crate::layout::DofKind;
+use crate::model::Model;
+use crate::spec::{SupportSpec, TrackPreset};
+use crate::vehicle::GRAVITY;
+
+#[derive(Serialize)]
+pub struct Layer {
+    pub name: &'static str,
+    pub stiffness_N_per_m: f64,
+    pub damping_Ns_per_m: f64,
+    pub mass_kg: f64,
+    pub mass_name: &'static str,
+}
+
+#[derive(Serialize)]
+pub struct Support {
+    pub x_m: f64,
+    pub vertical_stiffness_N_per_m: Option<f64>,
+    pub rotational_stiffness_Nm_per_rad: f64,
+}
+
+#[derive(Serialize)]
+pub struct Deck {
+    pub x_start_m: f64,
+    pub length_m: f64,
+    pub supports: Vec<Support>,
+    /// First two bending frequencies of the deck as modelled (with any smeared track mass), Hz.
+    pub frequencies_Hz: (f64, f64),
+    /// Rayleigh coefficients (α 1/s, β s) of the deck.
+    pub rayleigh: (f64, f64),
+    pub mass_per_length_kg_per_m: f64,
+    pub girder_mass_per_length_kg_per_m: f64,
+}
+
+#[derive(Serialize)]
+pub struct Vehicle {
+    /// Front of the vehicle at t = 0 (m from the first deck's start).
+    pub front_x0_m: f64,
+    pub length_m: f64,
+    pub interacts: bool,
+    pub n_dof: usize,
+}
+
+#[derive(Serialize)]
+pub struct Resolved {
+    pub schema_version: u32,
+    pub gravity_mps2: f64,
+    pub n_dof: usize,
+    pub n_steps: usize,
+    pub n_records: usize,
+    pub record_bytes: usize,
+    pub dt_s: f64,
+    pub speed_mps: f64,
+    pub duration_s: f64,
+    /// Per wheel (front first): offset behind the front axle, x at t = 0, vehicle index, whether
+    /// it is in contact (false for moving forces), static load on a rigid rail (N).
+    pub wheel_offset_m: Vec<f64>,
+    pub wheel_x0_m: Vec<f64>,
+    pub wheel_vehicle: Vec<usize>,
+    pub wheel_interacts: Vec<bool>,
+    pub wheel_static_load_N: Vec<f64>,
+    pub vehicles: Vec<Vehicle>,
+    pub wheel_travel_m: (f64, f64),
+    pub hertz_coefficient_N_per_m1_5: f64,
+    /// Linear/bonded law stiffness, or the Hertz tangent at the static load, per contact wheel.
+    pub contact_stiffness_N_per_m: Vec<f64>,
+    /// Linearized frequency √(k_C / m_wheel) / 2π of each contact wheel on a rigid rail (Hz; a
+    /// lower bound of the contact mode), None for a massless wheel.
+    pub contact_frequency_Hz: Vec<Option<f64>>,
+    pub track_preset: String,
+    pub sleeper_x_m: Vec<f64>,
+    /// Deck index each sleeper's chain ends on (None: the embankment, rigid ground).
+    pub sleeper_deck: Vec<Option<usize>>,
+    pub embankment_chain: Vec<Layer>,
+    pub bridge_chain: Vec<Layer>,
+    pub deck_added_mass_kg_per_m: f64,
+    pub rail_element_length_m: (f64, f64),
+    pub rail_rayleigh: (f64, f64),
+    pub decks: Vec<Deck>,
+    pub continuous_over_supports: Vec<usize>,
+}
+
+fn layers(chain: &[crate::spec::LayerSpec]) -> Vec<Layer> {
+    chain.iter().map(|l| Layer { name: l.name, stiffness_N_per_m: l.stiffness_N_per_m, damping_Ns_per_m: l.damping_Ns_per_m, mass_kg: l.mass_kg, mass_name: l.mass_name }).collect()
+}
+
+fn support(s: &SupportSpec, x0: f64) -> Support {
+    Support { x_m: x0 + s.x_m, vertical_stiffness_N_per_m: s.vertical_stiffness_N_per_m, rotational_stiffness_Nm_per_rad: s.rotational_stiffness_Nm_per_rad }
+}
+
+pub fn resolve(m: &Model) -> Resolved {
+    let spec = &m.spec;
+    let lay = &m.layout;
+    let t = &spec.track;
+    let nw = m.wheels.len();
+    let mut vehicles = Vec::new();
+    let mut front = 0.0;
+    // Vehicle fronts: the front axle is at front_axle_x0; axle offsets are measured from it.
+    let first_axle_from_front = spec.vehicles.first().map(|v| v.axle_offsets().iter().cloned().fold(f64::INFINITY, f64::min)).unwrap_or(0.0);
+    for (iv, v) in spec.vehicles.iter().enumerate() {
+        vehicles.push(Vehicle { front_x0_m: lay.front_axle_x0 + first_axle_from_front - front, length_m: v.length(), interacts: v.interacts(), n_dof: m.vehicles[iv].n_dof() });
+        front += v.length();
+    }
+    let h = lay.surface.iter().map(|e| e.length);
+    let rail_h = if t.has_rail() { (h.clone().fold(f64::INFINITY, f64::min), h.fold(0.0, f64::max)) } else { (0.0, 0.0) };
+    let decks = lay.decks.iter().enumerate().map(|(d, dk)| {
+        let ds = &spec.decks[d];
+        let (w1, w2) = m.infra.deck_omegas[d];
+        Deck {
+            x_start_m: dk.x_start, length_m: ds.length_m, supports: ds.supports.iter().map(|s| support(s, dk.x_start)).collect(),
+            frequencies_Hz: (w1 / (2.0 * std::f64::consts::PI), w2 / (2.0 * std::f64::consts::PI)),
+            rayleigh: m.infra.deck_rayleigh[d], mass_per_length_kg_per_m: dk.mu, girder_mass_per_length_kg_per_m: dk.mu_girder,
+        }
+    }).collect();
+    let n_rec = m.n_steps / spec.solver.record_every + 1;
+    Resolved {
+        schema_version: crate::spec::SCHEMA_VERSION,
+        gravity_mps2: GRAVITY,
+        n_dof: m.n_dof(),
+        n_steps: m.n_steps,
+        n_records: n_rec,
+        record_bytes: m.record_bytes,
+        dt_s: spec.solver.dt_s,
+        speed_mps: spec.speed_mps,
+        duration_s: m.n_steps as f64 * spec.solver.dt_s,
+        wheel_offset_m: m.wheels.iter().map(|w| w.offset).collect(),
+        wheel_x0_m: (0..nw).map(|w| m.wheel_x(w, 0.0)).collect(),
+        wheel_vehicle: m.wheels.iter().map(|w| w.vehicle).collect(),
+        wheel_interacts: m.wheels.iter().map(|w| w.contact.is_some()).collect(),
+        wheel_static_load_N: m.static_wheel_loads.clone(),
+        vehicles,
+        wheel_travel_m: m.wheel_travel_m,
+        hertz_coefficient_N_per_m1_5: m.law.hertz,
+        contact_stiffness_N_per_m: m.law.stiffness.clone(),
+        contact_frequency_Hz: m.contact_wheels.iter().enumerate().map(|(ci, &w)| {
+            let wh = &m.wheels[w];
+            let s = m.z_start[wh.vehicle];
+            let mass = m.vehicles[wh.vehicle].m[(wh.z_dof.unwrap() - s, wh.z_dof.unwrap() - s)];
+            if mass > 0.0 { Some((m.law.stiffness[ci] / mass).sqrt() / (2.0 * std::f64::consts::PI)) } else { None }
+        }).collect(),
+        track_preset: match t.preset { TrackPreset::Ballasted => "ballasted", TrackPreset::Ballastless => "ballastless", TrackPreset::BallastMassOnDeck => "ballast_mass_on_deck", TrackPreset::None => "none" }.into(),
+        sleeper_x_m: lay.sleepers.iter().map(|s| s.x).collect(),
+        sleeper_deck: lay.sleepers.iter().map(|s| s.deck).collect(),
+        embankment_chain: if t.has_rail() { layers(&t.embankment_chain()) } else { vec![] },
+        bridge_chain: if t.has_rail() { layers(&t.bridge_chain()) } else { vec![] },
+        deck_added_mass_kg_per_m: t.deck_added_mass_kg_per_m(),
+        rail_element_length_m: rail_h,
+        rail_rayleigh: m.infra.rail_rayleigh,
+        decks,
+        continuous_over_supports: spec.decks.iter().enumerate().filter(|(_, d)| d.supports.len() > 2).map(|(i, _)| i).collect(),
+    }
+}
+
+/// Short name of a DOF kind, for labelled mode shapes.
+pub fn dof_kind_name(k: DofKind) -> String {
+    match k {
+        DofKind::RailW => "rail_w".into(),
+        DofKind::RailT => "rail_rotation".into(),
+        DofKind::Layer(j) => format!("layer{j}_w"),
+        DofKind::DeckW(d) => format!("deck{d}_w"),
+        DofKind::DeckT(d) => format!("deck{d}_rotation"),
+    }
+}
