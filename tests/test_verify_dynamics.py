@@ -5,6 +5,7 @@ References live in tests/reference_dynamics.py (no ttbi code there); the energy 
 undamped full track is in rust/tests/verify_dynamics.rs (it needs the model's matrices).
 Run with -s to see the measured errors."""
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -93,6 +94,39 @@ def test_two_decks_coupled_through_ballasted_track_match_independent_assembly(a)
     assert er < (1e-9 if on_node else 2e-3)
 
 
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_static_car_over_the_joint_of_two_decks_matches_independent_assembly():
+    """The static initial state of one seed car standing across the joint of two 30 m decks
+    (front axle at 37.4 m: one bogie on each deck), Hertz contact, ballasted track. The car is
+    statically determinate, so each wheelset carries m_total g / 4; the reference applies those
+    loads at the axle positions (from the car's geometry) to the independent assembly. Deck
+    displacement at the sections: exact vs exact (the deck is loaded only at sleeper nodes, and
+    Hermite nodal values are exact for loads inside rail elements), tolerance 1e-8 of the
+    largest (measured 1e-9). The coarse dt only shortens the unused rest of the run."""
+    from ttbi.simulate import G
+    front = 37.4
+    t = dataclasses.replace(SEED_TRACK, extension_m=60.0)
+    b = dataclasses.replace(SEED_DECK, spans_m=(30.0, 30.0))
+    case = ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=360.0), track=t, bridge=b, output=ttbi.Output(sections_m=SECTIONS_2),
+                     solver=ttbi.Solver(dt_s=0.01, approach_m=-front, departure_m=0.0))
+    res = static_start(case)
+    car = ttbi.Car()
+    offsets = np.array(car.axle_offsets_m) - min(car.axle_offsets_m)
+    loads = [(front - o, car.total_mass_kg * G / 4) for o in offsets]
+    ground_chain = chains(t, "ballasted")[1]
+    decks = [dict(x0=0.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m), dict(x0=30.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m)]
+    ref = TrackOnDecks(t.rail_E_Pa * t.rail_I_m4, t.rail_mass_per_length_kg_per_m, t.sleeper_spacing_m, -60.0, 130.0,
+                       decks, ground_chain, ground_chain, extra_rail_points=[x for x, _ in loads], deck_points=SECTIONS_2)
+    u = ref.static(loads)
+    xs = res.bridge.sections_m
+    w = np.array([res.bridge.displacement(x)[0] for x in xs])
+    w_ref = np.array([u[ref.deck_dof(0 if x < 30.0 else 1, x)] for x in xs])
+    err = np.abs(w - w_ref).max() / np.abs(w_ref).max()
+    print(f"\nstatic car over the joint: deck displacement error {err:.1e} of {np.abs(w_ref).max() * 1e3:.4f} mm")
+    assert np.allclose(res.wheel_x[0], [x for x, _ in loads], rtol=0, atol=1e-12)
+    assert err < 1e-8
+
 # ------------------------------------------------------------------ 6. shear force: sign and value
 def test_shear_force_is_dM_dx_and_equals_the_support_reaction():
     """Convention (python/ttbi/result.py, docs/model.md §7): shear_force = dM/dx = EI w''' with
@@ -162,7 +196,6 @@ def test_record_every_samples_the_every_step_run_bit_for_bit():
     The summary may change only through sampling: its extremes and loss-of-contact figures must
     equal those recomputed here from the every-step records taken at every k-th step (exact);
     the changes against the every-step summary are printed."""
-    from ttbi.simulate import ResolutionWarning  # noqa: F401 (the filter above names it)
     case = ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=100.0),
                      irregularity=ttbi.Irregularity(shapes=({"type": "bump", "x0_m": 15.0, "length_m": 0.3, "height_m": 0.002},)),
                      solver=ttbi.Solver(approach_m=5.0, departure_m=2.0))
@@ -284,7 +317,7 @@ def test_rayleigh_damping_with_the_track_on_the_deck(preset):
     zeta = SEED_DECK.damping_ratio
     t_ = dataclasses.replace(UNDAMPED_TRACK, preset=preset)
     case = ttbi.Case(track=t_)
-    d = ttbi._core.describe(__import__("json").dumps(ttbi.build_spec(case)))
+    d = ttbi._core.describe(json.dumps(ttbi.build_spec(case)))
     mu = SEED_DECK.mass_per_length_kg_per_m + (t_.ballast_mass_kg / t_.sleeper_spacing_m if preset == "ballast_mass_on_deck" else 0.0)
     w1, w2 = (ss_frequency_rad_per_s(30.0, DECK_EI, mu, n) for n in (1, 2))
     alpha, beta = 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
