@@ -285,6 +285,29 @@ def test_newmark_free_vibration_follows_the_exact_recurrence_of_the_scheme(beta,
     assert e_avg > 100 * 2e-5 and e_exact > 100 * 2e-5
 
 
+
+def test_newmark_gamma_above_one_half_converges_at_first_order():
+    """γ = 0.6, β = 0.3025 (numerically damped) is first order in dt. Midspan displacement of the
+    undamped bare seed deck under a 100 kN force at 90 km/h, passage and 1 s of free vibration,
+    against the closed-form modal series (tests/reference.py, 60 modes), for dt = 2, 1, 0.5 ms:
+    the error must halve per halving (measured ratios 1.89, 1.88; order 2 would give ~4, a
+    non-converging error ~1). Asserted: ratios within 1.6 .. 2.4 and the finest error < 1 %."""
+    from reference import ss_beam_moving_forces
+    bridge = dataclasses.replace(SEED_DECK, damping_ratio=0.0)
+    v, errs = 25.0, []
+    for dt in (2e-3, 1e-3, 5e-4):
+        case = ttbi.Case(train=one_force(1e5, v * 3.6), track=ttbi.Track(preset="none"), bridge=bridge,
+                         output=ttbi.Output(sections_m=(15.0,)),
+                         solver=ttbi.Solver(dt_s=dt, newmark_beta=0.3025, newmark_gamma=0.6, approach_m=1.0, departure_m=0.0,
+                                            free_vibration_s=1.0))
+        res = ttbi.simulate(case)
+        ref = ss_beam_moving_forces(15.0, res.t, 30.0, DECK_EI, SEED_DECK.mass_per_length_kg_per_m, v, (1e5,), (1.0 / v,))
+        errs.append(np.abs(res.bridge.displacement(15.0) - ref).max() / np.abs(ref).max())
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    print(f"\ngamma = 0.6: errors {errs[0]:.2e}, {errs[1]:.2e}, {errs[2]:.2e} of peak; ratios per halving {ratios[0]:.2f}, {ratios[1]:.2f}")
+    assert all(1.6 < r < 2.4 for r in ratios)
+    assert errs[-1] < 1e-2
+
 # ------------------------------------------------------------------ 5. Rayleigh damping size
 def test_rayleigh_damping_ratio_of_the_bare_deck_from_log_decrement():
     """Bare seed deck (track "none"), ζ = 1 % (bridge.damping_ratio), free vibration for 3 s after

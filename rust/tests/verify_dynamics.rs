@@ -4,32 +4,34 @@
 use _core::stepper::{run, RunOutput};
 use _core::{Model, ModelSpec};
 
-/// Seed track (two rails lumped, seed Tables 2 and 4) with every damper at zero, on two 12 m
-/// simply supported decks in series (seed deck section), crossed by one seed car whose
-/// dampers are zero too, bonded linear contact: a linear, undamped coupled system.
-fn full_track_spec() -> ModelSpec {
-    let chain = r#"[{"stiffness_N_per_m": 6.5e7, "damping_Ns_per_m": 0, "mass_kg": 251.0},
-                    {"stiffness_N_per_m": 137.75e6, "damping_Ns_per_m": 0, "mass_kg": 531.4},
-                    {"stiffness_N_per_m": 77.5e6, "damping_Ns_per_m": 0, "mass_kg": 0}]"#;
-    let deck = |_x0: f64| r#"{"length_m": 12, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
-                 "damping_ratio": 0, "elements_per_sleeper": 2,
-                 "supports": [{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0},
-                              {"x_m": 12, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}]}"#.to_string();
+/// Seed track (two rails lumped, seed Tables 2 and 4) on two 12 m simply supported decks in
+/// series (seed deck section), crossed by one seed car (Table 1), bonded linear contact: a
+/// linear coupled system. `damped`: the seed dampers, deck ζ = 1 %, rail ζ = 0.1 %; otherwise
+/// every damper and damping ratio is zero.
+fn full_track_spec(damped: bool) -> ModelSpec {
+    let c = |v: f64| if damped { v } else { 0.0 };
+    let chain = format!(r#"[{{"stiffness_N_per_m": 6.5e7, "damping_Ns_per_m": {}, "mass_kg": 251.0}},
+                    {{"stiffness_N_per_m": 137.75e6, "damping_Ns_per_m": {}, "mass_kg": 531.4}},
+                    {{"stiffness_N_per_m": 77.5e6, "damping_Ns_per_m": {}, "mass_kg": 0}}]"#, c(7.5e4), c(5.88e4), c(3.115e4));
+    let deck = format!(r#"{{"length_m": 12, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
+                 "damping_ratio": {}, "elements_per_sleeper": 2,
+                 "supports": [{{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}},
+                              {{"x_m": 12, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}}]}}"#, c(0.01));
     let json = format!(r#"{{
       "vehicles": [{{"type": "car", "body_mass_kg": 22400, "body_pitch_inertia_kgm2": 23200, "bogie_mass_kg": 3520,
                     "bogie_pitch_inertia_kgm2": 1430, "wheelset_mass_kg": 1539, "bogie_distance_m": 12.6,
                     "end_length_m": 3.46, "wheelbase_m": 2.2, "primary_stiffness_N_per_m": 1.7e6,
-                    "primary_damping_Ns_per_m": 0, "secondary_stiffness_N_per_m": 0.45e6, "secondary_damping_Ns_per_m": 0}}],
+                    "primary_damping_Ns_per_m": {pd}, "secondary_stiffness_N_per_m": 0.45e6, "secondary_damping_Ns_per_m": {sd}}}],
       "speed_mps": 25.0,
       "track": {{"has_rail": true, "rail_E_Pa": 2.059e11, "rail_I_m4": 6.434e-5, "rail_mass_per_length_kg_per_m": 121.28,
-                 "rail_damping_ratio": 0, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
+                 "rail_damping_ratio": {rz}, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
                  "embankment_chain": {chain}, "bridge_chain": {chain}, "deck_added_mass_kg_per_m": 0, "extension_m": 5}},
       "decks": [{d0}, {d1}],
       "solver": {{"dt_s": 0.001, "contact": "bonded", "hertz_coefficient_N_per_m1_5": 1.687e11,
                   "contact_stiffness_N_per_m": [1.4e9, 1.4e9, 1.4e9, 1.4e9], "approach_m": 2, "departure_m": 0,
                   "free_vibration_s": 0.2}},
       "output": {{"sections_m": [6.0, 18.0]}}
-    }}"#, d0 = deck(0.0), d1 = deck(12.0));
+    }}"#, d0 = deck, d1 = deck, pd = c(1e4), sd = c(6e4), rz = c(0.001));
     ModelSpec::from_json(&json).unwrap()
 }
 
@@ -71,8 +73,11 @@ fn full_track_on_two_decks_satisfies_the_discrete_energy_balance() {
     // δ = Bᵀu − z_w, derived by hand). Tolerance: every per-step residual below 1e-9 of the
     // largest energy of its balance: the energies are differences of quadratic forms ~1e3×
     // larger than the step changes, so ~1e-13 is round-off; a missing load, a wrong interface
-    // force position or a damped term gives residuals of the order of the step work (> 1e-6).
-    let m = Model::build(full_track_spec()).unwrap();
+    // force position or a damped term gives residuals of the order of the step work (leaving
+    // out W_D alone gives 0.2 J per step, 1e-3 of the infrastructure's energy).
+    // The matrices themselves are checked against an independent assembly in
+    // tests/test_verify_dynamics.py (statics and the first eigenfrequency).
+    let m = Model::build(full_track_spec(false)).unwrap();
     assert!(m.infra.c.val.iter().all(|&c| c == 0.0), "the test system must be undamped");
     let on_decks = m.layout.sleepers.iter().filter(|s| s.deck.is_some()).count();
     assert_eq!(on_decks, 40, "24 m of deck carries 40 sleepers at 0.6 m");
@@ -148,4 +153,69 @@ fn full_track_on_two_decks_satisfies_the_discrete_energy_balance() {
     assert!(worst_t < 1e-9 * max_i, "whole-system residual {worst_t:.2e} J (largest total energy {max_t:.3e} J)");
     // The contact force is the bonded spring force: Newton stops at 1e-10 of the train weight.
     assert!(worst_law < 1e-8);
+}
+
+#[test]
+fn damped_full_track_dissipates_exactly_what_its_dampers_take() {
+    // The same crossing with the seed's dampers (pads, ballast, sub-ballast, car primary and
+    // secondary), Rayleigh damping on the decks (ζ = 1 %) and the rail (ζ = 0.1 %). Average
+    // acceleration gives, per subsystem and step, E_{n+1} − E_n = ½ Δqᵀ (F_n + F_{n+1}) − D_n with
+    // D_n = ½ Δqᵀ C (q̇_n + q̇_{n+1}) = (dt/4) (q̇_n + q̇_{n+1})ᵀ C (q̇_n + q̇_{n+1}) ≥ 0 (derived
+    // from the trapezoidal rule). Tolerance as in the undamped test, 1e-9 of the subsystem's
+    // largest energy; every D_n ≥ 0 (C positive semi-definite) and the total is reported.
+    let m = Model::build(full_track_spec(true)).unwrap();
+    assert!(m.infra.c.val.iter().any(|&c| c != 0.0));
+    let out = run(&m, true, &mut |_, _| true).unwrap();
+    let r = &out.records;
+    let (n, nz, nw) = (m.n_dof(), m.n_z, m.wheels.len());
+    let fg = m.vehicle_gravity();
+    let vm = &m.vehicles[0];
+    let f = |k: usize, w: usize| r.contact_force[k * nw + w];
+    let mut func = [(0usize, 0.0f64); 4];
+    let mut force_vec = |k: usize| -> Vec<f64> {
+        let mut fi = vec![0.0; n];
+        for w in 0..nw {
+            let c = m.layout.surface_functional(r.wheel_x[k * nw + w], &mut func);
+            for &(d, s) in &func[..c] { fi[d] -= s * f(k, w); }
+        }
+        fi
+    };
+    let (mut worst_i, mut worst_v, mut max_i, mut max_v) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut d_i, mut d_v, mut d_min) = (0.0, 0.0, f64::INFINITY);
+    let mut fk = force_vec(0);
+    for k in 0..r.n_rec - 1 {
+        let fk1 = force_vec(k + 1);
+        let du: Vec<f64> = (0..n).map(|i| r.full_u[(k + 1) * n + i] - r.full_u[k * n + i]).collect();
+        let vs: Vec<f64> = (0..n).map(|i| r.full_v[(k + 1) * n + i] + r.full_v[k * n + i]).collect();
+        let mut cv = vec![0.0; n];
+        m.infra.c.mul_add(1.0, &vs, &mut cv);
+        let diss_i = 0.5 * (0..n).map(|i| du[i] * cv[i]).sum::<f64>();
+        let w_i = 0.5 * (0..n).map(|i| du[i] * (fk[i] + fk1[i])).sum::<f64>();
+        let dz = nalgebra::DVector::from_fn(nz, |i, _| r.z[(k + 1) * nz + i] - r.z[k * nz + i]);
+        let zs = nalgebra::DVector::from_fn(nz, |i, _| r.z_vel[(k + 1) * nz + i] + r.z_vel[k * nz + i]);
+        let diss_v = 0.5 * (dz.transpose() * &vm.c * &zs)[0];
+        let mut w_v = 0.0;
+        for i in 0..nz {
+            let mut fw = 0.0;
+            for w in 0..nw { if m.wheels[w].z_dof == Some(i) { fw += f(k, w) + f(k + 1, w); } }
+            w_v += dz[i] * (fg[i] + 0.5 * fw);
+        }
+        let (ei0, ei1) = (infra_energy(&m, &out, k), infra_energy(&m, &out, k + 1));
+        let (ev0, ev1) = (vehicle_energy(&m, &out, k), vehicle_energy(&m, &out, k + 1));
+        worst_i = worst_i.max((ei1 - ei0 - w_i + diss_i).abs());
+        worst_v = worst_v.max((ev1 - ev0 - w_v + diss_v).abs());
+        max_i = max_i.max(ei1);
+        max_v = max_v.max(ev1);
+        d_i += diss_i;
+        d_v += diss_v;
+        d_min = d_min.min(diss_i.min(diss_v));
+        fk = fk1;
+    }
+    println!("damped full track: balance residual infrastructure {:.2e} of {max_i:.3e} J, car {:.2e} of {max_v:.3e} J; \
+              dissipated {d_i:.3e} J (infrastructure), {d_v:.3e} J (car); smallest step dissipation {d_min:.1e} J",
+             worst_i / max_i, worst_v / max_v);
+    assert!(worst_i < 1e-9 * max_i);
+    assert!(worst_v < 1e-9 * max_v);
+    assert!(d_min > -1e-12 * max_i, "a damper produced energy");
+    assert!(d_i > 1e-3 * max_i, "the infrastructure dampers must take part");
 }
