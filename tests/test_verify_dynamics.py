@@ -2,7 +2,8 @@
 decks, decks coupled through the track — against independent references (issue 10, finding 4).
 
 References live in tests/reference_dynamics.py (no ttbi code there); the energy balance of the
-undamped full track is in rust/tests/verify_dynamics.rs (it needs the model's matrices).
+full track (undamped, and damped with the seed dampers) is in rust/tests/verify_dynamics.rs
+(it needs the model's matrices).
 Run with -s to see the measured errors."""
 import dataclasses
 import json
@@ -51,7 +52,7 @@ def test_two_decks_coupled_through_ballasted_track_match_independent_assembly(a)
     onto the ground off the bridge), load over the joint (x = 30, a rail node), between rail nodes
     next to the joint (29.85) and on deck 1 (15.15). Reference: an independent numpy assembly of
     the same structure (Hermite rail with a node at the load, every chain, two separate deck
-    beams, rigid supports), sleepers at (k + 1/2)·0.6 m; rail 60+ m beyond the decks in both
+    beams, rigid supports), sleepers at (k + 1/2)·0.6 m; rail ≥ 50 m beyond the decks in both
     (decay e^{-βx}, β ≈ 0.95 /m: ends invisible).
 
     Deck displacement, bending moment and shear at the sections: both are exact solutions of the
