@@ -137,11 +137,43 @@ class Result:
                 "min_force_N": float(f.min()),
                 "loss_of_contact": bool(lost_any.any()),
                 "loss_time_s": float(lost_any[1:].sum() * dt_rec),
+                "bridge": self._contact_on_bridge(dt_rec),
             },
             "vehicles": {
                 "max_abs_body_acceleration_mps2": float(np.abs(body).max()) if body.size else 0.0,
             },
         }
+
+    def _contact_on_bridge(self, dt_rec: float) -> dict:
+        """Contact extremes over the samples where the wheelset is over a deck (x0 <= x <= x0 + L),
+        with the time (s), position x (m) and wheelset (0 = front) of each; the unloading ratio
+        dQ/Q = (Q_static - F) / Q_static at its largest. None where no wheel reached a deck."""
+        b = self.case.bridge
+        cols = np.flatnonzero(self.interacting) if self.interacting.any() else np.arange(self.contact_force.shape[1])
+        f, x = self.contact_force[:, cols], self.wheel_x[:, cols]
+        on = np.zeros(f.shape, dtype=bool)
+        for x0, L in zip(b.span_starts_m, b.spans_m):
+            on |= (x >= x0) & (x <= x0 + L)
+        nowhere = {"time_s": None, "x_m": None, "wheelset": None}
+        out = {"max_force_N": None, "max_force": nowhere, "min_force_N": None, "min_force": dict(nowhere),
+               "max_unloading_ratio": None, "max_unloading": dict(nowhere), "loss_of_contact": False, "loss_time_s": 0.0}
+        if not on.any():
+            return out
+
+        def at(values, pick):
+            masked = np.where(on, values, -np.inf if pick == "max" else np.inf)
+            i, j = np.unravel_index(np.argmax(masked) if pick == "max" else np.argmin(masked), masked.shape)
+            return float(values[i, j]), {"time_s": float(self.t[i]), "x_m": float(x[i, j]), "wheelset": int(cols[j])}
+
+        fmax, where_max = at(f, "max")
+        fmin, where_min = at(f, "min")
+        q = self.static_contact_force[cols][None, :]
+        ratio, where_ratio = at((q - f) / np.where(q > 0, q, np.inf), "max")
+        lost = (on & (f <= 0.0) & self.interacting[cols][None, :]).any(axis=1)
+        out.update(max_force_N=fmax, max_force=where_max, min_force_N=fmin, min_force=where_min,
+                   max_unloading_ratio=ratio, max_unloading=where_ratio,
+                   loss_of_contact=bool(lost.any()), loss_time_s=float(lost[1:].sum() * dt_rec))
+        return out
 
     # ------------------------------------------------------------------ files
     def to_xarray(self):
