@@ -12,12 +12,13 @@ from .model import (Bridge, Car, Case, CaseError, Irregularity, MovingForce, Mov
 from .result import Result, load_result
 from .simulate import ResolutionWarning, build_spec, simulate
 from .ensemble import simulate_many
+from .sweep import sweep
 from . import irregularity, presets, spectra
 
 __all__ = [
     "Bridge", "Car", "Case", "CaseError", "Irregularity", "MovingForce", "MovingMass", "Output", "Result",
     "ResolutionWarning", "Solver", "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict",
-    "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "__version__",
+    "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "sweep", "__version__",
 ]
 
 

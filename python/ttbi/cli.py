@@ -28,17 +28,55 @@ def summary_table(summary: dict, case: Case) -> str:
         rows.append((f"span {s['index'] + 1} ({s['length_m']:g} m) midspan max deflection", f"{s['midspan_max_deflection_m'] * 1e3:.3f} mm"))
         rows.append((f"span {s['index'] + 1} midspan max |acceleration|", f"{s['midspan_max_abs_acceleration_mps2']:.4f} m/s²"))
     c = summary["contact"]
-    rows.append(("contact force min / max", f"{c['min_force_N'] / 1e3:.2f} / {c['max_force_N'] / 1e3:.2f} kN"))
-    rows.append(("loss of contact", "yes" + f" ({c['loss_time_s'] * 1e3:.1f} ms)" if c["loss_of_contact"] else "no"))
+    cb = c.get("bridge") or {}
+    if cb.get("max_force_N") is not None:
+        rows.append(("contact force min / max on the bridge", f"{cb['min_force_N'] / 1e3:.2f} / {cb['max_force_N'] / 1e3:.2f} kN"))
+        rows.append(("max unloading dQ/Q on the bridge", f"{cb['max_unloading_ratio']:.3f}  (wheelset {cb['max_unloading']['wheelset'] + 1} at x = {cb['max_unloading']['x_m']:.2f} m)"))
+        rows.append(("loss of contact on the bridge", "yes" + f" ({cb['loss_time_s'] * 1e3:.1f} ms)" if cb["loss_of_contact"] else "no"))
+    rows.append(("contact force min / max, whole run", f"{c['min_force_N'] / 1e3:.2f} / {c['max_force_N'] / 1e3:.2f} kN"))
+    rows.append(("loss of contact, whole run", "yes" + f" ({c['loss_time_s'] * 1e3:.1f} ms)" if c["loss_of_contact"] else "no"))
     rows.append(("car body max |acceleration|", f"{summary['vehicles']['max_abs_body_acceleration_mps2']:.4f} m/s²"))
     w = max(len(a) for a, _ in rows)
     return "\n".join(f"  {a:<{w}}  {b}" for a, b in rows)
 
 
+class PlainProgress:
+    """Progress for logs (stderr not a terminal): one plain line every ``every_s`` seconds, no \\r."""
+
+    def __init__(self, label: str, every_s: float = 5.0):
+        import time
+        self.label, self.every_s, self._clock = label, every_s, time.monotonic
+        self.t0 = self._last = self._clock()
+        self.n0 = None
+
+    def line(self, n: int, total: int, extra: str = "", force: bool = False) -> None:
+        now = self._clock()
+        if self.n0 is None:
+            self.n0 = n  # work already done before this process started does not count for the ETA
+            force = True
+        if not force and now - self._last < self.every_s:
+            return
+        self._last = now
+        el = now - self.t0
+        rate = (n - self.n0) / el if el > 0 else 0.0
+        eta = f", ETA {_hms((total - n) / rate)}" if rate > 0 and total else ""
+        pct = f" ({100 * n / total:.0f} %)" if total else ""
+        print(f"{self.label}: {n}/{total}{pct}{extra}, elapsed {_hms(el)}{eta}", file=sys.stderr, flush=True)
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
 def _progress_bar(quiet: bool):
-    """A tqdm bar that only appears for runs longer than about two seconds."""
+    """A tqdm bar that only appears for runs longer than about two seconds (plain lines every few
+    seconds when stderr is not a terminal)."""
     if quiet:
         return None, None
+    if not sys.stderr.isatty():
+        plain = PlainProgress("ttbi run: step")
+        return None, lambda step, total: plain.line(step, total)
     from tqdm import tqdm
     bar = tqdm(total=None, unit="step", delay=2.0, leave=False, file=sys.stderr, dynamic_ncols=True)
 
@@ -54,6 +92,16 @@ def cmd_run(args) -> int:
     case = _load(args.case)
     if args.speed_kmh is not None:
         case = case.with_speed_kmh(args.speed_kmh)
+    if args.set:
+        from .sweep import apply_changes, parse_values
+        changes = {}
+        for item in args.set:
+            key, _, text = item.partition("=")
+            values = parse_values(text.strip(), key.strip()) if _ else []
+            if len(values) != 1:
+                raise CaseError(f"--set {item!r}: ttbi run takes key=value with one value (ttbi sweep runs several)")
+            changes[key.strip()] = values[0]
+        case = apply_changes(case, changes)
     bar, update = _progress_bar(args.quiet)
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -108,6 +156,99 @@ def cmd_show(args) -> int:
     return 0
 
 
+SWEEP_HELP = """Run a case at every point of a grid of changes and collect one row per run.
+
+--set KEY=VALUES (repeatable) sets a case field by its dotted path (train.speed_kmh,
+track.preset, track.pad_stiffness_N_per_m, irregularity.seed, solver.dt_s, ...); the runs are the
+product of all --set lists (and of a [sweep] grid in the case file, which --set extends/replaces).
+VALUES: a,b,c (a list) or start:stop[:step] (step 1 by default): every start + k*step up to stop,
+stop INCLUDED when it lands on the grid, for integers and floats alike:
+  35:80:15 -> 35, 50, 65, 80      0:19 -> 0, 1, ..., 19 (20 seeds)      0.5:1:0.25 -> 0.5, 0.75, 1.0
+Every case is validated before anything runs. Each finished run is written at once to
+DIR/runs/<id>.json (id: hash of the resolved case); running the same command again computes only
+what is missing. Writes DIR/sweep.csv (and sweep.parquet with pyarrow) and, for sweeps over
+train.speed_kmh, the figures sweep_acceleration.png, sweep_deflection.png, sweep_contact_force.png
+and the table sweep_loss_of_contact.csv. Exit code 1 when any run failed."""
+
+
+def _add_sweep_parser(sub) -> None:
+    w = sub.add_parser("sweep", help="run a grid of cases (speeds, tracks, seeds, ...) into one table and figures",
+                       description=SWEEP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    w.add_argument("case", nargs="?", help="TOML case file, optionally with a [sweep] grid (default: the built-in seed case)")
+    w.add_argument("--set", action="append", default=[], metavar="KEY=VALUES", help="a grid axis, e.g. train.speed_kmh=35:80:15")
+    w.add_argument("--out", required=True, help="output directory (re-used: finished runs are not recomputed)")
+    w.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    w.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (needs ttbi[distributed])")
+    w.add_argument("--keep", action="append", default=[], metavar="HISTORY",
+                   help="store a history per run in DIR/runs/<id>.npz, e.g. bridge.acceleration@15.0 or contact_force")
+    w.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
+    w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    w.add_argument("--quiet", action="store_true", help="no progress")
+    w.set_defaults(func=cmd_sweep)
+
+
+def _sweep_progress(quiet: bool):
+    if quiet:
+        return None, None
+    if not sys.stderr.isatty():
+        plain = PlainProgress("ttbi sweep: runs")
+        return None, lambda done, failed, total: plain.line(done, total, f", {failed} failed", force=done == total)
+    from tqdm import tqdm
+    bar = tqdm(total=None, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+    def update(done, failed, total):
+        if bar.total != total:
+            bar.total = total
+        bar.set_postfix_str(f"{failed} failed", refresh=False)
+        bar.update(done - bar.n)
+    return bar, update
+
+
+def cmd_sweep(args) -> int:
+    import importlib
+    sw = importlib.import_module(".sweep", __package__)  # the module (ttbi.sweep is also the function)
+    if args.case is None:
+        case, grids = Case(), []
+    else:
+        case, grids = sw.load_sweep(args.case)
+    grids = sw.merge_sets(grids, args.set)
+    points = sw.grid_points(grids)
+    for g in grids:
+        print("ttbi sweep: " + "; ".join(f"{k} = {_show_values(sw.grid_points({k: v}), k)}" for k, v in g.items())
+              + f"  ({len(sw.grid_points(g))} runs)" if g else "ttbi sweep: one run (no grid)")
+    bar, update = _sweep_progress(args.quiet)
+    try:
+        df = sw.sweep(case, grids, out=args.out, scheduler=args.scheduler, keep=tuple(args.keep), workers=args.workers,
+                      progress=update, retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        print(f"ttbi sweep: interrupted; finished runs are in {args.out}/runs — the same command computes the rest",
+              file=sys.stderr)
+        return 130
+    finally:
+        if bar is not None:
+            bar.close()
+    written = [os.path.join(args.out, "sweep.csv")] + ([os.path.join(args.out, "sweep.parquet")]
+                                                       if os.path.exists(os.path.join(args.out, "sweep.parquet")) else [])
+    print(sw.text_table(df))
+    warns = sorted({w for rid in df["run_id"] for w in sw.stored_warnings(args.out, rid)})
+    for w in warns:
+        print(f"warning: {w}", file=sys.stderr)
+    if not args.no_figures and "train.speed_kmh" in df.attrs["grid_keys"] and df["train.speed_kmh"].nunique() > 1:
+        from .plots import sweep_figures
+        written += sweep_figures(df, args.out)
+    print("  wrote " + ", ".join(os.path.relpath(p) for p in written) + f", {os.path.relpath(args.out)}/runs/ ({len(points)} runs)")
+    n_failed = int((df["status"] != "ok").sum())
+    if n_failed:
+        print(f"ttbi sweep: {n_failed} of {len(df)} runs failed (see the error column)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _show_values(points, key) -> str:
+    vals = [p[key] for p in points]
+    return ", ".join(map(str, vals)) if len(vals) <= 8 else f"{vals[0]}, {vals[1]}, ..., {vals[-1]} ({len(vals)} values)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ttbi", description="2D train-track-bridge dynamic interaction (ttbi)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -119,7 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="out", help="output directory (default: ./out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set one case field by its dotted path, e.g. --set track.preset=ballastless (repeatable)")
     r.set_defaults(func=cmd_run)
+    _add_sweep_parser(sub)
     pr = sub.add_parser("presets", help="list the built-in trains, tracks, bridges and spectra",
                         description="List the built-in trains, tracks, bridges and irregularity spectra with their key numbers.")
     pr.set_defaults(func=cmd_presets)

@@ -196,3 +196,4 @@ def standard_figures(res, out_dir) -> list:
         paths.append(irregularity_figure(res.profile_x_m, res.profile_r_m, spec, os.path.join(out_dir, "irregularity.png"),
                                          title=f"irregularity used by the run ({res.case.irregularity.type})"))
     return paths
+from .sweep_plots import sweep_figures  # noqa: E402,F401  (study figures, seed Figs. 12-14)

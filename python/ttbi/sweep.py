@@ -23,7 +23,9 @@ import hashlib
 import itertools
 import json
 import math
+import multiprocessing
 import os
+import signal
 import time
 import warnings
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
@@ -346,8 +348,18 @@ def _engine(executor, scheduler, workers):
         ex = client.get_executor()
         return ex, n, (client.close if own else (lambda: None))
     n = workers or os.cpu_count() or 1
-    ex = cf.ProcessPoolExecutor(max_workers=n)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise CaseError(f"sweep: workers = {workers!r}: must be an integer >= 1")
+    # spawn, not fork: the core's linear algebra may hold a thread pool a fork would copy broken
+    ex = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                initializer=_worker_init)
     return ex, n, lambda: ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_init():
+    # Ctrl-C stops the sweep in the main process; workers finish their chunk instead of dying
+    # with a traceback each.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 # ----------------------------------------------------------------------------- the study
@@ -555,3 +567,100 @@ def merge_sets(grids: list, sets: Sequence[str]) -> list:
     for g in grids:
         g.update(extra)
     return grids
+
+
+def stored_warnings(out, rid: str) -> List[str]:
+    """The warnings a stored run raised (empty when it has no record)."""
+    rec = _read_run(os.fspath(out), rid, ())
+    return list(rec.get("warnings", ())) if rec else []
+
+
+# ----------------------------------------------------------------------------- headline figures
+# Per-run headline quantities of a study (seed Figs. 12-14): column name -> (label, unit, how).
+HEADLINE = {
+    "max_midspan_acceleration_mps2": ("max midspan |acceleration|", "m/s²"),
+    "max_midspan_deflection_mm": ("max midspan deflection", "mm"),
+    "bridge_max_contact_force_kN": ("max contact force on the bridge", "kN"),
+    "bridge_min_contact_force_kN": ("min contact force on the bridge", "kN"),
+    "bridge_max_unloading_ratio": ("max unloading dQ/Q on the bridge", "1"),
+    "bridge_loss_of_contact": ("loss of contact on the bridge", ""),
+}
+SEED_KEY = "irregularity.seed"  # runs differing only in this are realizations of one random profile
+
+
+def headline(df):
+    """Per-run headline quantities (HEADLINE) from a sweep DataFrame; the worst span where the
+    bridge has several (largest acceleration and deflection)."""
+    import pandas as pd
+    acc = [c for c in df.columns if c.startswith("spans.") and c.endswith(".midspan_max_abs_acceleration_mps2")]
+    dfl = [c for c in df.columns if c.startswith("spans.") and c.endswith(".midspan_max_deflection_m")]
+    get = lambda c: df[c].astype("float64") if c in df.columns else pd.Series(np.nan, index=df.index)
+    h = pd.DataFrame({
+        "max_midspan_acceleration_mps2": df[acc].astype("float64").max(axis=1) if acc else np.nan,
+        "max_midspan_deflection_mm": df[dfl].astype("float64").max(axis=1) * 1e3 if dfl else np.nan,
+        "bridge_max_contact_force_kN": get("contact.bridge.max_force_N") / 1e3,
+        "bridge_min_contact_force_kN": get("contact.bridge.min_force_N") / 1e3,
+        "bridge_max_unloading_ratio": get("contact.bridge.max_unloading_ratio"),
+        "bridge_loss_of_contact": (df["contact.bridge.loss_of_contact"].astype("boolean")
+                                   if "contact.bridge.loss_of_contact" in df.columns else pd.Series(pd.NA, index=df.index, dtype="boolean")),
+    }, index=df.index)
+    h[df["status"] != "ok"] = np.nan
+    return h
+
+
+def study_table(df, by: Optional[Sequence[str]] = None):
+    """Headline quantities aggregated over the runs that differ only in ``irregularity.seed``
+    (mean, and the largest value over the realizations; loss of contact: how many runs lost it).
+    ``by``: the grouping keys (default: the grid keys but the seed)."""
+    import pandas as pd
+    keys = [k for k in (df.attrs.get("grid_keys") or []) if k != SEED_KEY] if by is None else list(by)
+    h = headline(df)
+    h["ok"] = df["status"] == "ok"
+    h["lost"] = h["bridge_loss_of_contact"].fillna(False).astype(bool)
+    num = [c for c in HEADLINE if c != "bridge_loss_of_contact"]
+    rows = []
+    groups = df.groupby(keys, sort=False, dropna=False).groups.items() if keys else [((), df.index)]
+    for key, idx in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        g = h.loc[idx]
+        row = dict(zip(keys, key))
+        row["runs"] = len(g)
+        row["failed"] = int((~g["ok"]).sum())
+        for c in num:
+            row[c] = g[c].mean()
+            if len(g) > 1:
+                # the worst realization: largest, or smallest for the minimum force
+                row[c + " (worst)"] = g[c].min() if c == "bridge_min_contact_force_kN" else g[c].max()
+        row["runs_with_loss_of_contact"] = int(g["lost"].sum())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def text_table(df) -> str:
+    """The study table as fixed-width text (means over realizations; worst in brackets)."""
+    t = study_table(df)
+    keys = [c for c in t.columns if c not in ("runs", "failed", "runs_with_loss_of_contact") and c not in HEADLINE and not c.endswith("(worst)")]
+    short = {"max_midspan_acceleration_mps2": "acc m/s²", "max_midspan_deflection_mm": "defl mm",
+             "bridge_max_contact_force_kN": "Fmax kN", "bridge_min_contact_force_kN": "Fmin kN",
+             "bridge_max_unloading_ratio": "dQ/Q"}
+    fmt = {"max_midspan_acceleration_mps2": "{:.4f}", "max_midspan_deflection_mm": "{:.3f}", "bridge_max_contact_force_kN": "{:.2f}",
+           "bridge_min_contact_force_kN": "{:.2f}", "bridge_max_unloading_ratio": "{:.3f}"}
+    head = keys + ["runs", "failed"] + [short[c] for c in short] + ["lost contact"]
+    lines = []
+    for r in t.astype(object).to_dict("records"):  # astype(object): ints stay ints
+        cells = [str(r[k]) for k in keys] + [str(r["runs"]), str(r["failed"])]
+        for c in short:
+            v = fmt[c].format(r[c]) if pd_notna(r[c]) else "-"
+            w = r.get(c + " (worst)")
+            cells.append(v + (f" [{fmt[c].format(w)}]" if w is not None and pd_notna(w) else ""))
+        cells.append(f"{r['runs_with_loss_of_contact']}/{r['runs']}")
+        lines.append(cells)
+    widths = [max(len(h), *(len(l[i]) for l in lines)) if lines else len(h) for i, h in enumerate(head)]
+    fmt_line = lambda cells: "  " + "  ".join(c.rjust(w) for c, w in zip(cells, widths))
+    note = "  (on-bridge contact; mean over realizations, [worst realization])" if any(c.endswith("(worst)") for c in t.columns) else ""
+    return "\n".join([fmt_line(head)] + [fmt_line(l) for l in lines] + ([note] if note else []))
+
+
+def pd_notna(v) -> bool:
+    import pandas as pd
+    return bool(pd.notna(v))
