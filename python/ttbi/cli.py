@@ -197,8 +197,9 @@ def _sweep_progress(quiet: bool):
     bar = tqdm(total=None, unit="run", file=sys.stderr, dynamic_ncols=True)
 
     def update(done, failed, total):
-        if bar.total != total:
+        if bar.total != total:  # the first call: runs already on disk are the bar's start (ETA from new runs)
             bar.total = total
+            bar.initial = bar.n = bar.last_print_n = done
         bar.set_postfix_str(f"{failed} failed", refresh=False)
         bar.update(done - bar.n)
     return bar, update
