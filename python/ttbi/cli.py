@@ -43,17 +43,18 @@ def summary_table(summary: dict, case: Case) -> str:
 class PlainProgress:
     """Progress for logs (stderr not a terminal): one plain line every ``every_s`` seconds, no \\r."""
 
-    def __init__(self, label: str, every_s: float = 5.0):
+    def __init__(self, label: str, every_s: float = 5.0, first_line: bool = False):
         import time
         self.label, self.every_s, self._clock = label, every_s, time.monotonic
         self.t0 = self._last = self._clock()
         self.n0 = None
+        self.first_line = first_line  # print the first call at once (a sweep: what is already done)
 
     def line(self, n: int, total: int, extra: str = "", force: bool = False) -> None:
         now = self._clock()
         if self.n0 is None:
             self.n0 = n  # work already done before this process started does not count for the ETA
-            force = True
+            force = force or self.first_line
         if not force and now - self._last < self.every_s:
             return
         self._last = now
@@ -191,7 +192,7 @@ def _sweep_progress(quiet: bool):
     if quiet:
         return None, None
     if not sys.stderr.isatty():
-        plain = PlainProgress("ttbi sweep: runs")
+        plain = PlainProgress("ttbi sweep: runs", first_line=True)
         return None, lambda done, failed, total: plain.line(done, total, f", {failed} failed", force=done == total)
     from tqdm import tqdm
     bar = tqdm(total=None, unit="run", file=sys.stderr, dynamic_ncols=True)

@@ -413,7 +413,7 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
         ex, n_workers, close = _engine(executor, scheduler, workers)
         try:
             futures = {ex.submit(run_chunk, [c for _, c in ch], keep): ch for ch in _chunks(todo, n_workers, chunk_size)}
-            for fut in cf.as_completed(futures):
+            for fut in _as_completed(futures, progress, lambda: (done, failed, total)):
                 ch = futures[fut]
                 try:
                     pairs = fut.result()
@@ -440,6 +440,17 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
     if out is not None:
         write_table(df, out)
     return df
+
+
+def _as_completed(futures, progress, state, heartbeat_s: float = 2.0):
+    """Futures as they finish; while none does, ``progress`` is still called every
+    ``heartbeat_s`` so logs show the sweep is alive (and its elapsed time) during long chunks."""
+    pending = set(futures)
+    while pending:
+        finished, pending = cf.wait(pending, timeout=heartbeat_s if progress else None, return_when=cf.FIRST_COMPLETED)
+        if not finished and progress:
+            progress(*state())
+        yield from finished
 
 
 def flatten(d: Mapping, prefix: str = "") -> Dict[str, Any]:
