@@ -31,7 +31,7 @@ def _group_keys(df, x: str, by: Optional[Sequence[str]]) -> List[str]:
 def _label(keys, values) -> str:
     if not keys:
         return "all runs"
-    return ", ".join(f"{k} = {v}" for k, v in zip(keys, values))
+    return ", ".join(str(v) for v in values)  # the keys are the legend's title
 
 
 def _curves(df, h, x, keys):
@@ -50,7 +50,7 @@ def _curves(df, h, x, keys):
     return out
 
 
-def _plot(ax, curves, h, column, scale=1.0, style="-", marker="o", label_suffix="", colors=None):
+def _plot(ax, curves, h, column, scale=1.0, style="-", marker="o", labelled=True, colors=None):
     for k, (label, rows) in enumerate(curves):
         xs, mean, lo, hi, many = [], [], [], [], False
         for xv, sel in rows:
@@ -67,9 +67,17 @@ def _plot(ax, curves, h, column, scale=1.0, style="-", marker="o", label_suffix=
             continue
         c = colors[k % len(colors)]
         ax.plot(xs, mean, style, marker=marker, color=c, lw=1.6, ms=5,
-                label=f"{label}{label_suffix}" + (" (mean)" if many else ""))
+                label=(label + (" (mean)" if many else "")) if labelled else None)
         if many:
             ax.fill_between(xs, lo, hi, color=c, alpha=0.18, lw=0)
+
+
+def _legend(ax, keys, note: str = ""):
+    """Outside the axes, right: the curves stay visible however many groups there are."""
+    title = ", ".join(keys) if keys else None
+    if note:
+        title = f"{title}\n{note}" if title else note
+    ax.legend(fontsize=8, title=title, title_fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
 
 def sweep_figures(df, out, x: str = "train.speed_kmh", by: Optional[Sequence[str]] = None) -> List[str]:
@@ -94,20 +102,20 @@ def sweep_figures(df, out, x: str = "train.speed_kmh", by: Optional[Sequence[str
 
     for name, column, title in (("sweep_acceleration.png", "max_midspan_acceleration_mps2", "Max midspan deck acceleration (seed Fig. 12)"),
                                 ("sweep_deflection.png", "max_midspan_deflection_mm", "Max midspan deck deflection (seed Fig. 13)")):
-        fig, ax = plt.subplots(figsize=(8, 5))
+        fig, ax = plt.subplots(figsize=(10, 5))
         _plot(ax, curves, h, column, colors=colors)
         label, unit = HEADLINE[column]
         ax.set_xlabel(xlabel)
         ax.set_ylabel(f"{label} ({unit})")
         ax.set_title(title + band_note, fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        _legend(ax, keys)
         fig.tight_layout()
         paths.append(_save(fig, os.path.join(out, name)))
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True, gridspec_kw=dict(height_ratios=[3, 2]))
-    _plot(a1, curves, h, "bridge_max_contact_force_kN", label_suffix=": max", colors=colors)
-    _plot(a1, curves, h, "bridge_min_contact_force_kN", style="--", marker="v", label_suffix=": min", colors=colors)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 8), sharex=True, gridspec_kw=dict(height_ratios=[3, 2]))
+    _plot(a1, curves, h, "bridge_max_contact_force_kN", colors=colors)
+    _plot(a1, curves, h, "bridge_min_contact_force_kN", style="--", marker="v", labelled=False, colors=colors)
     a1.set_ylabel("contact force on the bridge (kN)")
     a1.set_title("Wheel-rail contact force while the wheel is over a deck (seed Fig. 14)" + band_note, fontsize=10)
     _plot(a2, curves, h, "bridge_max_unloading_ratio", colors=colors)
@@ -119,13 +127,13 @@ def sweep_figures(df, out, x: str = "train.speed_kmh", by: Optional[Sequence[str
     if np.isfinite(ratio) and ratio > 0.5:
         a2.axhline(1.0, color="k", lw=0.8, ls=":")
     n_lost = int(h["bridge_loss_of_contact"].fillna(False).astype(bool).sum())
-    a2.text(0.01, 0.97, f"loss of contact on the bridge: {n_lost} of {int((df['status'] == 'ok').sum())} runs",
-            transform=a2.transAxes, fontsize=8, va="top")
+    a2.set_title(f"loss of contact on the bridge in {n_lost} of {int((df['status'] == 'ok').sum())} runs", fontsize=9)
     a2.set_ylabel("max unloading dQ/Q (1 = loss of contact)")
     a2.set_xlabel(xlabel)
     for a in (a1, a2):
         a.grid(alpha=0.3)
-        a.legend(fontsize=7, ncol=2)
+    _legend(a1, keys, note="solid, o: max; dashed, v: min")
+    _legend(a2, keys)
     fig.tight_layout()
     paths.append(_save(fig, os.path.join(out, "sweep_contact_force.png")))
 
