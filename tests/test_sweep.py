@@ -183,7 +183,8 @@ def test_dask_local_cluster_gives_the_numbers_of_the_sequential_run():
     assert (seq["status"] == "ok").all()
 
 
-def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path):
+@pytest.mark.parametrize("how", ["SIGKILL to the process group", "SIGINT (Ctrl-C) to the main process"])
+def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path, how):
     case = tmp_path / "car.toml"
     case.write_text(CAR_TOML)
     out = tmp_path / "out"
@@ -196,8 +197,13 @@ def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path):
         if runs.exists() and len([f for f in os.listdir(runs) if f.endswith(".json")]) >= 2:
             break
         time.sleep(0.02)
-    os.killpg(p.pid, signal.SIGKILL)  # the whole sweep: main process and its worker
-    p.wait()
+    if how.startswith("SIGKILL"):
+        os.killpg(p.pid, signal.SIGKILL)  # the whole sweep at once: main process and its worker
+        p.wait(timeout=30)
+    else:
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 130 and b"the same command computes the rest" in err, err
     before = {f: (runs / f).read_bytes() for f in os.listdir(runs)}
     assert 2 <= len(before) < 12, "kill the sweep while it runs: make the runs slower"
     assert not [f for f in before if not f.endswith(".json")], "half-written files left"
