@@ -204,9 +204,10 @@ def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path, 
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
         assert p.returncode == 130 and b"the same command computes the rest" in err, err
-    before = {f: (runs / f).read_bytes() for f in os.listdir(runs)}
+    # A kill during an atomic write leaves its temporary file (.tmp-*), never a partial result.
+    before = {f: (runs / f).read_bytes() for f in os.listdir(runs) if not f.startswith(".tmp-")}
     assert 2 <= len(before) < 12, "kill the sweep while it runs: make the runs slower"
-    assert not [f for f in before if not f.endswith(".json")], "half-written files left"
+    assert all(f.endswith(".json") for f in before), before.keys()
     for text in before.values():
         assert json.loads(text)["status"] == "ok"
     mtimes = {f: os.stat(runs / f).st_mtime_ns for f in before}
@@ -215,7 +216,7 @@ def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path, 
     # The first progress line counts what was already there.
     assert f"runs: {len(before)}/12" in again.stderr.splitlines()[0]
     after = sorted(os.listdir(runs))
-    assert len(after) == 12 and all(f.endswith(".json") for f in after)
+    assert len(after) == 12 and all(f.endswith(".json") for f in after), after  # temporaries of the killed sweep removed
     for f in before:
         assert (runs / f).read_bytes() == before[f] and os.stat(runs / f).st_mtime_ns == mtimes[f], "a finished run was recomputed"
     table = pd.read_csv(out / "sweep.csv")

@@ -390,6 +390,7 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
     keep = _check_keep(keep, cases)
     ids = [run_id(c) for c in cases]
     out = None if out is None else os.fspath(out)
+    t_start = time.time()
 
     records: Dict[str, dict] = {}
     hists: Dict[str, Dict[str, np.ndarray]] = {}
@@ -433,6 +434,7 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
         finally:
             close()
     if out is not None:
+        _remove_orphans(os.path.join(out, RUNS_DIR), t_start)
         for rid in set(ids):
             if keep and rid not in hists and records[rid]["status"] == "ok":
                 hists[rid] = load_histories(out, rid)
@@ -440,6 +442,18 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
     if out is not None:
         write_table(df, out)
     return df
+
+
+def _remove_orphans(runs_dir: str, before: float) -> None:
+    """Temporary files of atomic writes (io.atomic_write_*) that a killed sweep left behind: any
+    older than this sweep's start cannot be a write in progress (those last milliseconds)."""
+    for name in os.listdir(runs_dir):
+        path = os.path.join(runs_dir, name)
+        try:
+            if name.startswith(".tmp-") and os.stat(path).st_mtime < before:
+                os.unlink(path)
+        except OSError:  # removed meanwhile by another sweep: fine
+            pass
 
 
 def _as_completed(futures, progress, state, heartbeat_s: float = 2.0):
