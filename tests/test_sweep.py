@@ -107,7 +107,9 @@ def test_bad_keep_is_refused_before_anything_runs():
 # ----------------------------------------------------------------------------- results
 def test_rows_columns_and_dtypes_are_stable_with_and_without_failures(tmp_path):
     grid = {"train.speed_kmh": [40, 60], "irregularity.seed": range(2)}
-    ok = sweep(tiny(), grid, executor="serial")
+    calls = []
+    ok = sweep(tiny(), grid, executor="serial", chunk_size=1, progress=lambda *a: calls.append(a))
+    assert calls == [(0, 0, 4), (1, 0, 4), (2, 0, 4), (3, 0, 4), (4, 0, 4)]  # (done, failed, total) as runs finish
     assert len(ok) == 4 and list(ok.columns[:2]) == ["train.speed_kmh", "irregularity.seed"]
     assert list(ok.columns[-4:]) == ["status", "error", "wall_time_s", "run_id"]
     assert ok["train.speed_kmh"].tolist() == [40, 40, 60, 60] and ok["irregularity.seed"].tolist() == [0, 1, 0, 1]

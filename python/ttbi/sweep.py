@@ -311,27 +311,12 @@ def _chunks(cases: Sequence[Tuple[int, Case]], n_workers: int, chunk_size: Optio
     return out
 
 
-class _Serial:
-    """Runs in the calling process, one chunk at a time (the sequential baseline)."""
-
-    def submit(self, fn, *args):
-        f = cf.Future()
-        try:
-            f.set_result(fn(*args))
-        except Exception as e:  # pragma: no cover - run_chunk catches run errors itself
-            f.set_exception(e)
-        return f
-
-    def shutdown(self, wait=True):
-        pass
-
-
 def _engine(executor, scheduler, workers):
     """(executor, number of workers, close()) for the arguments of ``sweep``."""
     if executor is not None and scheduler is not None:
         raise CaseError("sweep: give executor or scheduler, not both")
-    if executor == "serial":
-        return _Serial(), 1, lambda: None
+    if executor == "serial":  # this process, one chunk after the other (the sequential baseline)
+        return None, 1, lambda: None
     if executor is not None:
         if not hasattr(executor, "submit"):
             raise CaseError(f"sweep: executor = {executor!r}: must be a concurrent.futures.Executor or 'serial'")
@@ -413,9 +398,8 @@ def sweep(case: Optional[Case], grid, out=None, executor=None, scheduler=None, k
     if todo:
         ex, n_workers, close = _engine(executor, scheduler, workers)
         try:
-            futures = {ex.submit(run_chunk, [c for _, c in ch], keep): ch for ch in _chunks(todo, n_workers, chunk_size)}
-            for fut in _as_completed(futures, progress, lambda: (done, failed, total)):
-                ch = futures[fut]
+            for ch, fut in _finished_chunks(ex, _chunks(todo, n_workers, chunk_size), keep, progress,
+                                            lambda: (done, failed, total)):
                 try:
                     pairs = fut.result()
                 except Exception as e:  # the worker was lost: report, do not store, so a re-run retries
@@ -456,15 +440,24 @@ def _remove_orphans(runs_dir: str, before: float) -> None:
             pass
 
 
-def _as_completed(futures, progress, state, heartbeat_s: float = 2.0):
-    """Futures as they finish; while none does, ``progress`` is still called every
-    ``heartbeat_s`` so logs show the sweep is alive (and its elapsed time) during long chunks."""
+def _finished_chunks(ex, chunks, keep, progress, state, heartbeat_s: float = 2.0):
+    """(chunk, finished future) as chunks finish. ``ex`` None: run them here, one by one. While
+    none finishes, ``progress`` is still called every ``heartbeat_s`` so that logs show the sweep
+    is alive (and its elapsed time) during long chunks."""
+    if ex is None:
+        for ch in chunks:
+            fut = cf.Future()
+            fut.set_result(run_chunk([c for _, c in ch], keep))
+            yield ch, fut
+        return
+    futures = {ex.submit(run_chunk, [c for _, c in ch], keep): ch for ch in chunks}
     pending = set(futures)
     while pending:
         finished, pending = cf.wait(pending, timeout=heartbeat_s if progress else None, return_when=cf.FIRST_COMPLETED)
         if not finished and progress:
             progress(*state())
-        yield from finished
+        for fut in finished:
+            yield futures[fut], fut
 
 
 def flatten(d: Mapping, prefix: str = "") -> Dict[str, Any]:
@@ -601,7 +594,7 @@ def stored_warnings(out, rid: str) -> List[str]:
 
 
 # ----------------------------------------------------------------------------- headline figures
-# Per-run headline quantities of a study (seed Figs. 12-14): column name -> (label, unit, how).
+# Per-run headline quantities of a study (seed Figs. 12-14): column name -> (label, unit).
 HEADLINE = {
     "max_midspan_acceleration_mps2": ("max midspan |acceleration|", "m/s²"),
     "max_midspan_deflection_mm": ("max midspan deflection", "mm"),
