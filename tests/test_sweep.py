@@ -216,7 +216,7 @@ def test_ttbi_sweep_killed_mid_way_resumes_with_only_the_missing_runs(tmp_path, 
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
     # The first progress line counts what was already there.
-    assert f"runs: {len(before)}/12" in again.stderr.splitlines()[0]
+    assert f"ttbi sweep: runs {len(before)}/12" in again.stderr.splitlines()[0]
     after = sorted(os.listdir(runs))
     assert len(after) == 12 and all(f.endswith(".json") for f in after), after  # temporaries of the killed sweep removed
     for f in before:

@@ -62,7 +62,7 @@ class PlainProgress:
         rate = (n - self.n0) / el if el > 0 else 0.0
         eta = f", ETA {_hms((total - n) / rate)}" if rate > 0 and total else ""
         pct = f" ({100 * n / total:.0f} %)" if total else ""
-        print(f"{self.label}: {n}/{total}{pct}{extra}, elapsed {_hms(el)}{eta}", file=sys.stderr, flush=True)
+        print(f"{self.label} {n}/{total}{pct}{extra}, elapsed {_hms(el)}{eta}", file=sys.stderr, flush=True)
 
 
 def _hms(seconds: float) -> str:
