@@ -41,13 +41,14 @@ def main():
     t = time.perf_counter()
     seq = ttbi.sweep(case, grid, executor="serial")
     t_seq = time.perf_counter() - t
-    print(f"  sequential (this process): {t_seq:7.2f} s  {n / t_seq:7.1f} runs/s  (1.00x)")
+    step = lambda df: f"stepping {df['wall_time_s'].mean():.3f} s/run"  # per-run core time: shows CPU contention
+    print(f"  sequential (this process): {t_seq:7.2f} s  {n / t_seq:7.1f} runs/s  (1.00x)  {step(seq)}")
 
     t = time.perf_counter()
     pool = ttbi.sweep(case, grid, workers=args.workers)
     t_pool = time.perf_counter() - t
     assert cols(pool).equals(cols(seq)), "process pool numbers differ from the sequential run"
-    print(f"  process pool, {args.workers} workers:   {t_pool:7.2f} s  {n / t_pool:7.1f} runs/s  ({t_seq / t_pool:.2f}x, pool start-up included)")
+    print(f"  process pool, {args.workers} workers:   {t_pool:7.2f} s  {n / t_pool:7.1f} runs/s  ({t_seq / t_pool:.2f}x, pool start-up included)  {step(pool)}")
 
     try:
         from dask.distributed import Client, LocalCluster
@@ -62,7 +63,8 @@ def main():
         dask = ttbi.sweep(case, grid, scheduler=client)
         t_dask = time.perf_counter() - t
     assert cols(dask).equals(cols(seq)), "Dask numbers differ from the sequential run"
-    print(f"  Dask LocalCluster, {args.workers} workers: {t_dask:7.2f} s  {n / t_dask:7.1f} runs/s  ({t_seq / t_dask:.2f}x; cluster start-up {t_up:.1f} s apart)")
+    print(f"  Dask LocalCluster, {args.workers} workers: {t_dask:7.2f} s  {n / t_dask:7.1f} runs/s  ({t_seq / t_dask:.2f}x; cluster start-up {t_up:.1f} s apart)  {step(dask)}")
+    print(f"  load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return 0
 
 
