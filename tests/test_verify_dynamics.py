@@ -37,7 +37,7 @@ def chains(t, preset):
 
 def static_start(case):
     """The t = 0 sample: the static equilibrium with the train at its start (docs/model.md §5).
-    A fast force and a coarse dt keep the (unused) rest of the run to a few dozen steps."""
+    A fast force and a coarse dt (the travel per step still within a rail element, as the core requires) keep the (unused) rest of the run short."""
     return ttbi.simulate(case)
 
 
@@ -66,7 +66,7 @@ def test_two_decks_coupled_through_ballasted_track_match_independent_assembly(a)
     t = dataclasses.replace(SEED_TRACK, extension_m=80.0)
     b = dataclasses.replace(SEED_DECK, spans_m=(30.0, 30.0))
     case = ttbi.Case(train=one_force(P), track=t, bridge=b, output=ttbi.Output(sections_m=SECTIONS_2),
-                     solver=ttbi.Solver(dt_s=0.01, approach_m=-a, departure_m=0.0))
+                     solver=ttbi.Solver(dt_s=0.0025, approach_m=-a, departure_m=0.0))
     res = static_start(case)
     ground_chain = chains(t, "ballasted")[1]
     decks = [dict(x0=0.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m), dict(x0=30.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m)]
@@ -105,16 +105,15 @@ def test_static_car_over_the_joint_of_two_decks_matches_independent_assembly():
     displacement at the sections: exact vs exact (the deck is loaded only at sleeper nodes, and
     Hermite nodal values are exact for loads inside rail elements), tolerance 1e-8 of the
     largest (measured 1e-9). The coarse dt only shortens the unused rest of the run."""
-    from ttbi.simulate import G
+    from reference import GRAVITY_MPS2 as G, SEED_CAR_AXLES_FROM_FRONT_M, SEED_CAR_MASS_KG
     front = 37.4
     t = dataclasses.replace(SEED_TRACK, extension_m=60.0)
     b = dataclasses.replace(SEED_DECK, spans_m=(30.0, 30.0))
     case = ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=360.0), track=t, bridge=b, output=ttbi.Output(sections_m=SECTIONS_2),
-                     solver=ttbi.Solver(dt_s=0.01, approach_m=-front, departure_m=0.0))
+                     solver=ttbi.Solver(dt_s=0.0025, approach_m=-front, departure_m=0.0))
     res = static_start(case)
-    car = ttbi.Car()
-    offsets = np.array(car.axle_offsets_m) - min(car.axle_offsets_m)
-    loads = [(front - o, car.total_mass_kg * G / 4) for o in offsets]
+    offsets = np.array(SEED_CAR_AXLES_FROM_FRONT_M) - min(SEED_CAR_AXLES_FROM_FRONT_M)
+    loads = [(front - o, SEED_CAR_MASS_KG * G / 4) for o in offsets]
     ground_chain = chains(t, "ballasted")[1]
     decks = [dict(x0=0.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m), dict(x0=30.0, L=30.0, EI=DECK_EI, mu=b.mass_per_length_kg_per_m)]
     ref = TrackOnDecks(t.rail_E_Pa * t.rail_I_m4, t.rail_mass_per_length_kg_per_m, t.sleeper_spacing_m, -60.0, 130.0,
@@ -140,7 +139,7 @@ def test_shear_force_is_dM_dx_and_equals_the_support_reaction():
     P, L, a = 1e5, 30.0, 10.05
     xs = (1.5, 4.5, 9.0, 11.1, 15.0, 22.5, 28.5)
     case = ttbi.Case(train=one_force(P), track=ttbi.Track(preset="none"), output=ttbi.Output(sections_m=xs),
-                     solver=ttbi.Solver(dt_s=0.01, approach_m=-a, departure_m=0.0))
+                     solver=ttbi.Solver(dt_s=0.0025, approach_m=-a, departure_m=0.0))
     res = static_start(case)
     got = np.array([res.bridge.shear_force(x)[0] for x in xs])
     ref = np.array([ss_static_shear(x, a, L, P) for x in xs])
@@ -160,7 +159,7 @@ def test_ballast_mass_on_deck_static_deflection_matches_series_springs_assembly(
     P, a = 1e5, 15.0
     t = dataclasses.replace(SEED_TRACK, preset="ballast_mass_on_deck", extension_m=80.0)
     case = ttbi.Case(train=one_force(P), track=t, output=ttbi.Output(sections_m=(7.5, 15.0, 22.5)),
-                     solver=ttbi.Solver(dt_s=0.01, approach_m=-a, departure_m=0.0))
+                     solver=ttbi.Solver(dt_s=0.0025, approach_m=-a, departure_m=0.0))
     res = static_start(case)
     bridge_chain, ground_chain = chains(t, "ballast_mass_on_deck")
     mu = SEED_DECK.mass_per_length_kg_per_m + t.ballast_mass_kg / t.sleeper_spacing_m
@@ -211,7 +210,7 @@ def test_record_every_samples_the_every_step_run_bit_for_bit():
         for name in ("_d", "_v", "_a", "_m", "_s"):
             assert np.array_equal(getattr(rk.bridge, name), getattr(r1.bridge, name)[::k]), name
         for name in ("displacement", "velocity", "acceleration"):
-            assert np.array_equal(getattr(rk.vehicle, name), getattr(r1.vehicle, name)[::k]), name
+            assert np.array_equal(getattr(rk.vehicle, name)(), getattr(r1.vehicle, name)()[::k]), name
         assert np.array_equal(rk.static_contact_force, r1.static_contact_force)
         # The summary against its definition (docs/model.md §7) applied to the samples.
         sk = rk.summary()
@@ -341,11 +340,11 @@ def test_rayleigh_damping_with_the_track_on_the_deck(preset):
     zeta = SEED_DECK.damping_ratio
     t_ = dataclasses.replace(UNDAMPED_TRACK, preset=preset)
     case = ttbi.Case(track=t_)
-    d = ttbi._core.describe(json.dumps(ttbi.build_spec(case)))
+    facts = ttbi.resolve(case)
     mu = SEED_DECK.mass_per_length_kg_per_m + (t_.ballast_mass_kg / t_.sleeper_spacing_m if preset == "ballast_mass_on_deck" else 0.0)
     w1, w2 = (ss_frequency_rad_per_s(30.0, DECK_EI, mu, n) for n in (1, 2))
     alpha, beta = 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
-    got_a, got_b = d["deck_rayleigh"][0]
+    got_a, got_b = facts["decks"][0]["rayleigh"]
     assert abs(got_a - alpha) < 1e-6 * alpha and abs(got_b - beta) < 1e-6 * beta
     m_track = t_.rail_mass_per_length_kg_per_m + t_.sleeper_mass_kg / t_.sleeper_spacing_m
     if preset == "ballasted":

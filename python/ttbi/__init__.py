@@ -13,13 +13,14 @@ from .model import (Bridge, Bump, Car, Case, Corrugation, Dip, Irregularity, Joi
 from .result import Result, load_result
 from .simulate import ResolutionWarning, build_spec, resolve, simulate
 from .ensemble import simulate_many
+from .sweep import sweep
 from . import irregularity, presets, spectra
 
 __all__ = [
     "Bridge", "Bump", "Car", "Case", "CaseError", "Corrugation", "Dip", "DivergenceError", "FactorizationError",
     "Irregularity", "Joint", "MovingForce", "MovingMass", "Output", "Result", "ResolutionWarning", "Solver",
     "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict", "resolve",
-    "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "__version__",
+    "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "sweep", "__version__",
 ]
 
 

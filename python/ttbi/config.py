@@ -15,8 +15,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def load_case(path) -> Case:
-    """Read a TOML case file."""
+def read_case_file(path) -> dict:
+    """The tables of a TOML case file as a dict, with a relative ``irregularity.file`` made
+    relative to the case file's folder."""
     path = os.fspath(path)
     try:
         with open(path, "rb") as fh:
@@ -32,7 +33,12 @@ def load_case(path) -> Case:
     irr = d.get("irregularity")
     if isinstance(irr, dict) and isinstance(irr.get("file"), str) and not os.path.isabs(irr["file"]):
         irr["file"] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), irr["file"]))
-    return case_from_dict(d)
+    return d
+
+
+def load_case(path) -> Case:
+    """Read a TOML case file."""
+    return case_from_dict(read_case_file(path))
 
 
 def case_to_toml(case: Case) -> str:

@@ -10,25 +10,28 @@ use _core::{Model, ModelSpec};
 /// every damper and damping ratio is zero.
 fn full_track_spec(damped: bool) -> ModelSpec {
     let c = |v: f64| if damped { v } else { 0.0 };
-    let chain = format!(r#"[{{"stiffness_N_per_m": 6.5e7, "damping_Ns_per_m": {}, "mass_kg": 251.0}},
-                    {{"stiffness_N_per_m": 137.75e6, "damping_Ns_per_m": {}, "mass_kg": 531.4}},
-                    {{"stiffness_N_per_m": 77.5e6, "damping_Ns_per_m": {}, "mass_kg": 0}}]"#, c(7.5e4), c(5.88e4), c(3.115e4));
+    // The ballasted chain (pad → sleeper → ballast → ballast mass → sub-ballast) on and off the decks.
+    let chain = format!(r#""pad_stiffness_N_per_m": 6.5e7, "pad_damping_Ns_per_m": {}, "sleeper_mass_kg": 251.0,
+                    "ballast_stiffness_N_per_m": 137.75e6, "ballast_damping_Ns_per_m": {}, "ballast_mass_kg": 531.4,
+                    "subballast_stiffness_N_per_m": 77.5e6, "subballast_damping_Ns_per_m": {},
+                    "under_sleeper_pad_stiffness_N_per_m": 1.2e8, "under_sleeper_pad_damping_Ns_per_m": 0"#, c(7.5e4), c(5.88e4), c(3.115e4));
     let deck = format!(r#"{{"length_m": 12, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
                  "damping_ratio": {}, "elements_per_sleeper": 2,
                  "supports": [{{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}},
                               {{"x_m": 12, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}}]}}"#, c(0.01));
     let json = format!(r#"{{
+      "schema_version": 2,
       "vehicles": [{{"type": "car", "body_mass_kg": 22400, "body_pitch_inertia_kgm2": 23200, "bogie_mass_kg": 3520,
                     "bogie_pitch_inertia_kgm2": 1430, "wheelset_mass_kg": 1539, "bogie_distance_m": 12.6,
                     "end_length_m": 3.46, "wheelbase_m": 2.2, "primary_stiffness_N_per_m": 1.7e6,
                     "primary_damping_Ns_per_m": {pd}, "secondary_stiffness_N_per_m": 0.45e6, "secondary_damping_Ns_per_m": {sd}}}],
       "speed_mps": 25.0,
-      "track": {{"has_rail": true, "rail_E_Pa": 2.059e11, "rail_I_m4": 6.434e-5, "rail_mass_per_length_kg_per_m": 121.28,
+      "track": {{"preset": "ballasted", "rail_E_Pa": 2.059e11, "rail_I_m4": 6.434e-5, "rail_mass_per_length_kg_per_m": 121.28,
                  "rail_damping_ratio": {rz}, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
-                 "embankment_chain": {chain}, "bridge_chain": {chain}, "deck_added_mass_kg_per_m": 0, "extension_m": 5}},
+                 {chain}, "extension_m": 5}},
       "decks": [{d0}, {d1}],
-      "solver": {{"dt_s": 0.001, "contact": "bonded", "hertz_coefficient_N_per_m1_5": 1.687e11,
-                  "contact_stiffness_N_per_m": [1.4e9, 1.4e9, 1.4e9, 1.4e9], "approach_m": 2, "departure_m": 0,
+      "solver": {{"dt_s": 0.001, "contact": "bonded", "wheel_radius_m": 0.42,
+                  "contact_stiffness_N_per_m": 1.4e9, "approach_m": 2, "departure_m": 0,
                   "free_vibration_s": 0.2}},
       "output": {{"sections_m": [6.0, 18.0]}}
     }}"#, d0 = deck, d1 = deck, pd = c(1e4), sd = c(6e4), rz = c(0.001));
@@ -88,7 +91,7 @@ fn full_track_on_two_decks_satisfies_the_discrete_energy_balance() {
     let nz = m.n_z;
     let nw = m.wheels.len();
     let fg = m.vehicle_gravity();
-    let kc = &m.spec.solver.contact_stiffness_N_per_m;
+    let kc = &m.law.stiffness;
     let f = |k: usize, w: usize| r.contact_force[k * nw + w];
     let delta = |k: usize, w: usize| r.rail_displacement[k * nw + w] + r.irregularity[k * nw + w] - r.z[k * nz + m.wheels[w].z_dof.unwrap()];
     let contact_energy = |k: usize| (0..nw).map(|w| 0.5 * kc[w] * delta(k, w).powi(2)).sum::<f64>();
