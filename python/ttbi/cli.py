@@ -110,6 +110,8 @@ def cmd_show(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ttbi", description="2D train-track-bridge dynamic interaction (ttbi)")
+    from . import __version__
+    p.add_argument("--version", action="version", version=f"ttbi {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a case and write summary.json, result.nc and figures",
                        description="Run a case (default: the built-in seed case). Writes DIR/summary.json, DIR/result.nc "

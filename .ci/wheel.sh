@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The wheel a user installs: build it (abi3, manylinux2014 through zig, so RHEL 8 / Ubuntu
+# 20.04 can install it), check its platform tag with auditwheel, install it into a fresh venv
+# whose PATH has no cargo or rustc, and run the Python test suite against the installed
+# package from a directory where the source tree's python/ttbi cannot be imported.
+#
+#   bash .ci/wheel.sh            # build + test (runs on a fresh machine by itself)
+#   TTBI_WHEEL=dist/x.whl bash .ci/wheel.sh   # test a wheel built before
+#   bash .ci/wheel.sh -x -k cli  # extra arguments go to pytest (default: -q)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/ttbi-wheel.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+PYTEST_ARGS=("$@")
+[ ${#PYTEST_ARGS[@]} -eq 0 ] && PYTEST_ARGS=(-q)
+
+# 1. Build venv: maturin + ziglang (zig links against old glibc symbol versions) + auditwheel.
+python3 -m venv "$WORK/build"
+"$WORK/build/bin/pip" install -q "maturin>=1.5,<2" "ziglang>=0.11" "auditwheel>=6"
+if [ -n "${TTBI_WHEEL:-}" ]; then
+    mkdir -p "$WORK/dist" && cp "$TTBI_WHEEL" "$WORK/dist/"
+    build_s=0
+else
+    t0=$(date +%s)
+    # maturin finds zig as `python -m ziglang`: the build venv must be first on PATH.
+    PATH="$WORK/build/bin:$PATH" maturin build --release --zig --compatibility manylinux2014 --out "$WORK/dist"
+    build_s=$(( $(date +%s) - t0 ))
+fi
+WHEEL=$(ls "$WORK"/dist/ttbi-*.whl)
+"$WORK/build/bin/auditwheel" show "$WHEEL" | tee "$WORK/audit.txt"
+grep -q 'consistent with the following platform tag: "manylinux_2_17_x86_64"' "$WORK/audit.txt" \
+    || { echo "wheel.sh: $WHEEL is not manylinux2014 (manylinux_2_17) compatible" >&2; exit 1; }
+
+# 2. A user's machine: a fresh venv, no Rust toolchain on PATH, nothing of the source tree.
+python3 -m venv "$WORK/user"
+USER_ENV=(env -u PYTHONPATH -u VIRTUAL_ENV -u CARGO_HOME -u RUSTUP_HOME PATH="$WORK/user/bin:/usr/local/bin:/usr/bin:/bin")
+"${USER_ENV[@]}" bash -c '! command -v cargo >/dev/null && ! command -v rustc >/dev/null' \
+    || { echo "wheel.sh: cargo or rustc is on the test PATH" >&2; exit 1; }
+t0=$(date +%s)
+"${USER_ENV[@]}" "$WORK/user/bin/pip" install -q "$WHEEL[test]"
+install_s=$(( $(date +%s) - t0 ))
+
+# 3. The tests, README, examples and benches, without python/ or rust/.
+mkdir "$WORK/src"
+cp -r tests examples benches docs .ci README.md pyproject.toml LICENSE "$WORK/src/"
+find "$WORK/src" -name __pycache__ -prune -exec rm -rf {} +
+cd "$WORK/src"
+"${USER_ENV[@]}" "$WORK/user/bin/python" -c '
+import os, sys, ttbi
+p = os.path.realpath(ttbi.__file__)
+assert p.startswith(os.path.realpath(sys.prefix) + os.sep), f"ttbi imported from {p}, not from the fresh venv"
+print("ttbi", ttbi.__version__, "from", p)'
+[ "$("${USER_ENV[@]}" "$WORK/user/bin/ttbi" --version)" = "ttbi $("$WORK/user/bin/python" -c 'import ttbi; print(ttbi.__version__)')" ]
+t0=$(date +%s)
+"${USER_ENV[@]}" "$WORK/user/bin/python" -m pytest -p no:cacheprovider "${PYTEST_ARGS[@]}"
+test_s=$(( $(date +%s) - t0 ))
+echo "wheel.sh: $(basename "$WHEEL"): $(stat -c %s "$WHEEL") bytes; build ${build_s} s, install ${install_s} s, tests in the fresh venv ${test_s} s"
