@@ -6,6 +6,7 @@
 #
 #   bash .ci/wheel.sh            # build + test (runs on a fresh machine by itself)
 #   TTBI_WHEEL=dist/x.whl bash .ci/wheel.sh   # test a wheel built before
+#   TTBI_WHEEL_OUT=dist bash .ci/wheel.sh      # also keep the wheel in dist/
 #   bash .ci/wheel.sh -x -k cli  # extra arguments go to pytest (default: -q)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +29,7 @@ else
     build_s=$(( $(date +%s) - t0 ))
 fi
 WHEEL=$(ls "$WORK"/dist/ttbi-*.whl)
+if [ -n "${TTBI_WHEEL_OUT:-}" ]; then mkdir -p "$TTBI_WHEEL_OUT" && cp "$WHEEL" "$TTBI_WHEEL_OUT/"; fi
 "$WORK/build/bin/auditwheel" show "$WHEEL" | tee "$WORK/audit.txt"
 grep -q 'consistent with the following platform tag: "manylinux_2_17_x86_64"' "$WORK/audit.txt" \
     || { echo "wheel.sh: $WHEEL is not manylinux2014 (manylinux_2_17) compatible" >&2; exit 1; }
@@ -53,6 +55,8 @@ assert p.startswith(os.path.realpath(sys.prefix) + os.sep), f"ttbi imported from
 print("ttbi", ttbi.__version__, "from", p)'
 [ "$("${USER_ENV[@]}" "$WORK/user/bin/ttbi" --version)" = "ttbi $("$WORK/user/bin/python" -c 'import ttbi; print(ttbi.__version__)')" ]
 t0=$(date +%s)
-"${USER_ENV[@]}" "$WORK/user/bin/python" -m pytest -p no:cacheprovider "${PYTEST_ARGS[@]}"
+rc=0
+"${USER_ENV[@]}" "$WORK/user/bin/python" -m pytest -p no:cacheprovider "${PYTEST_ARGS[@]}" || rc=$?
 test_s=$(( $(date +%s) - t0 ))
-echo "wheel.sh: $(basename "$WHEEL"): $(stat -c %s "$WHEEL") bytes; build ${build_s} s, install ${install_s} s, tests in the fresh venv ${test_s} s"
+echo "wheel.sh: $(basename "$WHEEL"): $(stat -c %s "$WHEEL") bytes; build ${build_s} s, install ${install_s} s, tests in the fresh venv ${test_s} s (pytest exit code $rc)"
+exit $rc

@@ -132,7 +132,7 @@ def mutate_dict(rng: random.Random, d: dict) -> dict:
             else:
                 parent[key] = [v] if rng.random() < 0.5 else {"v": v}
         else:
-            parent[key] = copy.deepcopy(parent[key]) if isinstance(parent[key], (dict, list)) else rng.choice(WILD)
+            parent[key] = copy.deepcopy(parent[key]) if isinstance(parent[key], (dict, list)) else copy.deepcopy(rng.choice(WILD))
     return d
 
 
@@ -142,6 +142,8 @@ def classify(exc: BaseException) -> str:
         return "known: unhashable preset/vehicle type name (test_unhashable_name_in_a_case_file)"
     if isinstance(exc, UnicodeDecodeError):
         return "known: case file not UTF-8 (test_case_file_not_utf8)"
+    if isinstance(exc, RecursionError):
+        return "known: arrays nested too deep (test_deeply_nested_arrays)"
     tb = traceback.extract_tb(exc.__traceback__)[-1]
     return f"unexpected: {type(exc).__name__} at {os.path.basename(tb.filename)}:{tb.lineno}"
 
@@ -179,8 +181,11 @@ def run(n: int, seconds: float, seed: int, verbose: bool = True) -> dict:
                 counts["accepted"] += 1
                 back = case_from_toml(ttbi.case_to_toml(case))
                 if back != case:
-                    counts["unexpected: TOML round trip changed the case"] += 1
-                    examples.setdefault("unexpected: TOML round trip changed the case", src)
+                    # An unused fra_class that is not 1..6 (e.g. None from a dict) reads back as the default.
+                    key = ("known: unused fra_class not checked (test_counts_and_choices[unused_fra_class_*])"
+                           if case.irregularity.fra_class not in (1, 2, 3, 4, 5, 6) else "unexpected: TOML round trip changed the case")
+                    counts[key] += 1
+                    examples.setdefault(key, src)
             except CaseError:
                 counts["CaseError"] += 1
             except Exception as e:  # noqa: BLE001 - the point is to catch everything else

@@ -253,6 +253,12 @@ def test_quantity_out_of_range_on_the_command_line(key, v, tmp_path):
     ({"irregularity": {"type": "fra", "fra_class": 7}}, "irregularity.fra_class"),
     ({"irregularity": {"type": "german", "level": "medium"}}, "irregularity.level"),
     ({"irregularity": {"seed": -1}}, "irregularity.seed"),
+    # Found by benches/fuzz_case_loader.py: fra_class is checked only for the fra types, so None
+    # (from a dict) is accepted, dropped on writing, and reads back as 6: the round trip changes the case.
+    pytest.param({"irregularity": {"fra_class": None}}, "irregularity.fra_class", id="unused_fra_class_none",
+                 marks=needs_guard("irregularity.fra_class must be an integer 1..6 whatever the type")),
+    pytest.param({"irregularity": {"fra_class": "six"}}, "irregularity.fra_class", id="unused_fra_class_string",
+                 marks=needs_guard("irregularity.fra_class must be an integer 1..6 whatever the type")),
     ({"irregularity": {"type": "fra", "dx_m": 0.5}}, "irregularity.dx_m"),
     ({"irregularity": {"shapes": [{"type": "crater", "x0_m": 1.0}]}}, "irregularity.shapes[0].type"),
     ({"irregularity": {"shapes": [{"type": "dip", "x0_m": 1.0, "length_m": 0.5}]}}, "irregularity.shapes[0].depth_m"),
@@ -360,6 +366,24 @@ def test_wrong_types_in_a_case_file(toml_text, needle, tmp_path):
 ])
 def test_unhashable_name_in_a_case_file(toml_text, needle, tmp_path):
     _load_refuses(toml_text, needle, tmp_path)
+
+
+# Found by benches/fuzz_case_loader.py.
+@needs_guard("arrays nested ~1000 deep raise RecursionError (in tomllib for a file, in config._coerce for a dict)")
+@pytest.mark.parametrize("door", ["case_file", "dict"])
+def test_deeply_nested_arrays(door, tmp_path):
+    depth = 1000
+    with pytest.raises(CaseError) as e:
+        if door == "case_file":
+            f = tmp_path / "case.toml"
+            f.write_text("[solver]\ndt_s = " + "[" * depth + "]" * depth + "\n")
+            ttbi.load_case(f)
+        else:
+            nested = []
+            for _ in range(depth * 3):
+                nested = [nested]
+            ttbi.Case.from_dict({"solver": {"dt_s": nested}})
+    _assert_names(str(e.value), "solver.dt_s" if door == "dict" else "case.toml")
 
 
 def _load_refuses(toml_text, needle, tmp_path):

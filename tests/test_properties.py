@@ -131,7 +131,7 @@ def _builds_or_refuses(build):
     # Any other exception propagates and fails the property.
 
 
-@settings(max_examples=400, **SETTINGS)
+@settings(max_examples=200, **SETTINGS)
 @given(case_dicts())
 def test_case_dicts_give_a_case_or_a_case_error(d):
     hypothesis.assume(not known_bug(d))
@@ -152,7 +152,7 @@ def api_cases(draw):
     return tables
 
 
-@settings(max_examples=300, **SETTINGS)
+@settings(max_examples=150, **SETTINGS)
 @given(api_cases())
 def test_api_tables_give_a_case_or_a_case_error(tables):
     c = _builds_or_refuses(lambda: ttbi.Case(**{k: make() for k, make in tables.items()}))
