@@ -7,6 +7,7 @@
 #   bash .ci/wheel.sh            # build + test (runs on a fresh machine by itself)
 #   TTBI_WHEEL=dist/x.whl bash .ci/wheel.sh   # test a wheel built before
 #   TTBI_WHEEL_OUT=dist bash .ci/wheel.sh      # also keep the wheel in dist/
+#   PYTHON=python3.9 bash .ci/wheel.sh         # another interpreter for the venvs (abi3: one wheel)
 #   bash .ci/wheel.sh -x -k cli  # extra arguments go to pytest (default: -q)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,7 +18,8 @@ PYTEST_ARGS=("$@")
 [ ${#PYTEST_ARGS[@]} -eq 0 ] && PYTEST_ARGS=(-q)
 
 # 1. Build venv: maturin + ziglang (zig links against old glibc symbol versions) + auditwheel.
-python3 -m venv "$WORK/build"
+PY=${PYTHON:-python3}  # the interpreter of both venvs (e.g. PYTHON=python3.9)
+"$PY" -m venv "$WORK/build"
 "$WORK/build/bin/pip" install -q "maturin>=1.5,<2" "ziglang>=0.11" "auditwheel>=6"
 if [ -n "${TTBI_WHEEL:-}" ]; then
     mkdir -p "$WORK/dist" && cp "$TTBI_WHEEL" "$WORK/dist/"
@@ -35,7 +37,7 @@ grep -q 'consistent with the following platform tag: "manylinux_2_17_x86_64"' "$
     || { echo "wheel.sh: $WHEEL is not manylinux2014 (manylinux_2_17) compatible" >&2; exit 1; }
 
 # 2. A user's machine: a fresh venv, no Rust toolchain on PATH, nothing of the source tree.
-python3 -m venv "$WORK/user"
+"$PY" -m venv "$WORK/user"
 USER_ENV=(env -u PYTHONPATH -u VIRTUAL_ENV -u CARGO_HOME -u RUSTUP_HOME PATH="$WORK/user/bin:/usr/local/bin:/usr/bin:/bin")
 "${USER_ENV[@]}" bash -c '! command -v cargo >/dev/null && ! command -v rustc >/dev/null' \
     || { echo "wheel.sh: cargo or rustc is on the test PATH" >&2; exit 1; }

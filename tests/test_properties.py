@@ -69,7 +69,7 @@ def _near(default):
 @st.composite
 def table_dicts(draw, cls, name):
     d = {}
-    defaults = cls() if cls is not ttbi.Train else ttbi.Train()
+    defaults = cls()
     for f in _fields(cls):
         if f.name in ("vehicles", "car", "shapes", "file", "x_m", "r_m"):
             continue
