@@ -219,7 +219,13 @@ def one_vehicle_runs(draw):
 def test_contact_force_is_the_law_of_the_reported_penetration(case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = ttbi.simulate(case)
+        try:
+            r = ttbi.simulate(case)
+        except RuntimeError as e:
+            # Known core bug, test_static_equilibrium_of_a_light_vehicle_on_a_stiff_contact (strict
+            # xfail): drop this filter when that test passes.
+            hypothesis.assume("static equilibrium: contact Newton failed" not in str(e))
+            raise
     s = case.solver
     v = case.train.vehicles[0]
     weight = v.total_mass_kg * G
@@ -228,8 +234,8 @@ def test_contact_force_is_the_law_of_the_reported_penetration(case):
     delta = r.rail_displacement[:, 0] + r.irregularity[:, 0] - z_wheel
     f = r.contact_force[:, 0]
     expected = _law(s.contact, s.contact_stiffness_N_per_m, zhai_hertz_coefficient(s.wheel_radius_m), delta)
-    # Static equilibrium at t = 0: the wheel carries the vehicle's weight (static Newton to 1e-13
-    # of the force scale; 1e-9 relative leaves room for that scale being the whole model's load).
+    # Static equilibrium at t = 0: the wheel carries the vehicle's weight (the static Newton stops
+    # at 1e-14 of the weight, its outer loop at 1e-11; 1e-9 relative leaves room for rounding).
     assert f[0] == pytest.approx(weight, rel=1e-9)
     assert r.static_contact_force[0] == pytest.approx(weight, rel=1e-9)
     # Every step: the time-step Newton stops at |residual| <= 1e-10 x force scale (N); δ from
@@ -251,3 +257,19 @@ def test_fuzz_case_loader_smoke():
     p = subprocess.run([sys.executable, script, "--n", "3000", "--seconds", "4", "--seed", "12"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "CaseError" in p.stdout and "accepted" in p.stdout, p.stdout
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: the static-equilibrium contact Newton (rust/statics.rs) stops at "
+                   "1e-14 x the vehicles' weight, below the rounding k_C x ulp(penetration) for a light vehicle on a stiff "
+                   "linear/bonded contact, so a valid case fails with 'static equilibrium: contact Newton failed'")
+@pytest.mark.parametrize("contact", ["linear", "bonded"])
+def test_static_equilibrium_of_a_light_vehicle_on_a_stiff_contact(contact):
+    """Found by hypothesis (Python 3.9 run of test_contact_force_is_the_law_of_the_reported_penetration):
+    a 500 kg sprung mass with a 202 kg wheel on k_C = 7.8e9 N/m. At t = 0 the wheel must carry the
+    weight, (500 + 202) kg x G, to the static Newton's tolerance (1e-9 relative, as above)."""
+    case = ttbi.Case(train=ttbi.Train(speed_kmh=20.0, vehicles=(ttbi.SprungMass(mass_kg=500.0, stiffness_N_per_m=1e5, wheel_mass_kg=202.0),)),
+                     solver=ttbi.Solver(contact=contact, contact_stiffness_N_per_m=7.8e9, approach_m=-24.0, departure_m=0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = ttbi.simulate(case)
+    assert r.contact_force[0, 0] == pytest.approx(702.0 * G, rel=1e-9)
