@@ -17,7 +17,8 @@ trap 'rm -rf "$WORK"' EXIT
 PYTEST_ARGS=("$@")
 [ ${#PYTEST_ARGS[@]} -eq 0 ] && PYTEST_ARGS=(-q)
 
-# 1. Build venv: maturin + ziglang (zig links against old glibc symbol versions) + auditwheel.
+# 1. Build venv: maturin + ziglang (zig links against old glibc symbol versions; without --zig,
+#    --compatibility manylinux2014 fails here on GLIBC_2.18..2.34 symbols) + auditwheel.
 PY=${PYTHON:-python3}  # the interpreter of both venvs (e.g. PYTHON=python3.9)
 "$PY" -m venv "$WORK/build"
 "$WORK/build/bin/pip" install -q "maturin>=1.5,<2" "ziglang>=0.11" "auditwheel>=6"
