@@ -11,7 +11,6 @@
 #   bash .ci/wheel.sh -x -k cli  # extra arguments go to pytest (default: -q)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ROOT=$PWD
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/ttbi-wheel.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 PYTEST_ARGS=("$@")
