@@ -46,7 +46,9 @@ WILD = [None, True, False, 0, -1, 1, 2.5, 10**6, 10**30, -0.0, float("nan"), flo
 
 
 def seed_texts():
-    texts = [open(p, encoding="utf-8").read() for p in sorted(glob.glob(os.path.join(EXAMPLES, "*.toml")))]
+    # Case files only (a sweep file's [sweep] table is read by ttbi.sweep, not by load_case).
+    texts = [t for t in (open(p, encoding="utf-8").read() for p in sorted(glob.glob(os.path.join(EXAMPLES, "*.toml"))))
+             if "[sweep" not in t]
     texts.append(ttbi.case_to_toml(ttbi.Case()))
     rich = ttbi.Case(
         train=ttbi.Train(speed_kmh=50, vehicles=(ttbi.Car(), ttbi.SprungMass(length_m=3.0),

@@ -86,6 +86,10 @@ pub struct Layout {
 /// hair away from another would make a tiny, badly conditioned element.
 const MERGE_FRACTION: f64 = 0.01;
 
+/// Largest model (DOFs) a run may build: far beyond any bridge (the seed case has 2 778, a
+/// 10-span viaduct 8 838); a larger count is a typo in a length or spacing.
+pub const MAX_DOFS: f64 = 5.0e6;
+
 /// Sleeper positions (m from the first deck's start) covering [x_min, x_max]: on every deck at
 /// `offset + k L_S` from its left support; on the approach embankment continuing the first
 /// deck's grid backwards, after the bridge the last deck's grid forwards. Sleepers of two decks
@@ -154,6 +158,17 @@ impl Layout {
         let x_min = front_axle_x0 - extent - t.extension_m;
         let x_max = front_end + extra + t.extension_m;
 
+        // Size guard before any allocation: a typo in a length or a spacing must not exhaust memory.
+        let ne_rail = t.rail_elements_per_sleeper.max(1) as f64;
+        let chain_masses = t.embankment_chain().iter().filter(|l| l.mass_kg > 0.0).count().max(t.bridge_chain().iter().filter(|l| l.mass_kg > 0.0).count()) as f64;
+        let rail_dofs = if t.has_rail() { (x_max - x_min) / ls * (2.0 * ne_rail + chain_masses) } else { 0.0 };
+        let deck_dofs: f64 = spec.decks.iter().map(|d| 2.0 * d.length_m / (ls / d.elements_per_sleeper.max(1) as f64)).sum();
+        let est = rail_dofs + deck_dofs;
+        if !(est.is_finite() && est <= MAX_DOFS) {
+            return invalid(format!(
+                "the model is too large: about {est:.3e} DOFs (limit {MAX_DOFS:.0e}): track over x = {x_min:.1} .. {x_max:.1} m (solver.approach_m, solver.departure_m, solver.free_vibration_s x speed, track.extension_m, the train's length), track.sleeper_spacing_m = {ls} m with track.rail_elements_per_sleeper = {}, decks {l_total} m long (bridge.spans_m)",
+                t.rail_elements_per_sleeper));
+        }
         let mut deck_spans = Vec::new();
         let mut xd = 0.0;
         for ds in &spec.decks { deck_spans.push((xd, ds.length_m)); xd += ds.length_m; }

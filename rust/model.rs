@@ -128,8 +128,8 @@ impl Model {
         let n_min = s.min_steps_per_deck_period;
         if (n_min > 0.0 && s.dt_s > period / n_min) || v * s.dt_s > h_min {
             return invalid(format!(
-                "solver.dt_s = {} s is too large: it must resolve the first deck mode ({:.3} Hz) with >= {n_min} steps per period (dt_s <= {:.3e} s; solver.min_steps_per_deck_period) and keep the travel per step at speed {:.3} m/s within one running-surface element ({:.4} m, dt_s <= {:.3e} s)",
-                s.dt_s, 1.0 / period, if n_min > 0.0 { period / n_min } else { f64::INFINITY }, v, h_min, h_min / v));
+                "solver.dt_s = {:?} s is too large for this model and speed: it must resolve the first deck mode ({:.3} Hz) with >= {n_min} steps per period (dt_s <= {:.3e} s; solver.min_steps_per_deck_period) and keep the travel per step at train.speed_kmh = {:?} ({:.3} m/s) within one running-surface element ({:.4} m: dt_s <= {:.3e} s). Check solver.dt_s and train.speed_kmh",
+                s.dt_s, 1.0 / period, if n_min > 0.0 { period / n_min } else { f64::INFINITY }, v * 3.6, v, h_min, h_min / v));
         }
         let steps_f = (duration / s.dt_s - 1e-9).ceil();
         let n_rec_f = steps_f / s.record_every as f64 + 1.0;

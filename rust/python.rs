@@ -218,6 +218,16 @@ fn newmark_stability_error(beta: f64, gamma: f64) -> Option<String> {
     crate::spec::newmark_stability(beta, gamma).err().map(|e| match e { TtbiError::InvalidInput(m) => m, other => other.to_string() })
 }
 
+/// None if a vehicle table (JSON, as in the spec's `vehicles`) is consistent, else the message
+/// naming the field as `vehicles[0].<field>` (the geometry rules have one owner: rust/spec.rs).
+#[pyfunction]
+fn vehicle_error(vehicle_json: String) -> Option<String> {
+    match serde_json::from_str::<crate::spec::VehicleSpec>(&vehicle_json) {
+        Err(e) => Some(format!("vehicles[0]: {e}")),
+        Ok(v) => v.validate(0).err().map(|e| match e { TtbiError::InvalidInput(m) => m, other => other.to_string() }),
+    }
+}
+
 /// Hertz coefficient C_H (N/m^1.5) of a wheelset of wheel radius R (m) (contact.rs).
 #[pyfunction]
 fn hertz_coefficient(wheel_radius_m: f64) -> f64 { crate::contact::hertz_coefficient(wheel_radius_m) }
@@ -231,6 +241,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(matrices, m)?)?;
     m.add_function(wrap_pyfunction!(newmark_stability_error, m)?)?;
     m.add_function(wrap_pyfunction!(hertz_coefficient, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_error, m)?)?;
     m.add("SPEC_SCHEMA_VERSION", crate::spec::SCHEMA_VERSION)?;
     m.add("GRAVITY_MPS2", crate::vehicle::GRAVITY)?;
     m.add("DEFAULT_MIN_STEPS_PER_DECK_PERIOD", crate::spec::DEFAULT_MIN_STEPS_PER_DECK_PERIOD)?;

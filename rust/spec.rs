@@ -7,6 +7,9 @@ use serde::Deserialize;
 
 use crate::error::{invalid, Result};
 
+/// Most axles a train may have (the contact flexibility G is a dense n × n matrix).
+pub const MAX_AXLES: usize = 2000;
+
 /// Version of this JSON schema; the Python layer reads it from the core (`SPEC_SCHEMA_VERSION`).
 pub const SCHEMA_VERSION: u32 = 2;
 
@@ -284,11 +287,12 @@ pub struct OutputSpec {
     pub full_field: bool,
 }
 
+// Values are printed with `{:?}` (0.0, -1.0, 1e-9) so a message shows the number as written.
 fn positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { invalid(format!("{name} = {v}: must be a finite number > 0")) }
+    if v.is_finite() && v > 0.0 { Ok(()) } else { invalid(format!("{name} = {v:?}: must be a finite number > 0")) }
 }
 fn non_negative(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { invalid(format!("{name} = {v}: must be a finite number >= 0")) }
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { invalid(format!("{name} = {v:?}: must be a finite number >= 0")) }
 }
 
 impl VehicleSpec {
@@ -317,7 +321,7 @@ impl VehicleSpec {
         !matches!(self, VehicleSpec::MovingForce { .. })
     }
 
-    fn validate(&self, i: usize) -> Result<()> {
+    pub fn validate(&self, i: usize) -> Result<()> {
         let p = |f: &str| format!("vehicles[{i}].{f}");
         match self {
             VehicleSpec::Car {
@@ -339,10 +343,10 @@ impl VehicleSpec {
                 positive(&p("secondary_stiffness_N_per_m"), *secondary_stiffness_N_per_m)?;
                 non_negative(&p("secondary_damping_Ns_per_m"), *secondary_damping_Ns_per_m)?;
                 if wheelbase_m > bogie_distance_m {
-                    return invalid(format!("{} = {wheelbase_m} exceeds bogie_distance_m = {bogie_distance_m}: the bogies would overlap", p("wheelbase_m")));
+                    return invalid(format!("{} = {wheelbase_m:?} exceeds bogie_distance_m = {bogie_distance_m:?}: the bogies would overlap", p("wheelbase_m")));
                 }
                 if 0.5 * wheelbase_m > *end_length_m {
-                    return invalid(format!("{} = {end_length_m}: must be at least half the wheelbase ({}) so the axles stay inside the car", p("end_length_m"), 0.5 * wheelbase_m));
+                    return invalid(format!("{} = {end_length_m:?}: must be at least half the wheelbase ({:?}) so the axles stay inside the car", p("end_length_m"), 0.5 * wheelbase_m));
                 }
             }
             VehicleSpec::SprungMass { mass_kg, stiffness_N_per_m, damping_Ns_per_m, wheel_mass_kg, length_m } => {
@@ -378,7 +382,7 @@ pub fn newmark_stability(beta: f64, gamma: f64) -> Result<()> {
     positive("solver.newmark_beta", beta)?;
     positive("solver.newmark_gamma", gamma)?;
     if gamma < 0.5 || beta < 0.25 * (0.5 + gamma).powi(2) - 1e-12 {
-        return invalid(format!("solver.newmark_beta = {beta}, newmark_gamma = {gamma}: unconditional stability needs gamma >= 0.5 and beta >= (gamma + 0.5)^2 / 4"));
+        return invalid(format!("solver.newmark_beta = {beta:?}, newmark_gamma = {gamma:?}: unconditional stability needs gamma >= 0.5 and beta >= (gamma + 0.5)^2 / 4"));
     }
     Ok(())
 }
@@ -398,6 +402,10 @@ impl ModelSpec {
     pub fn validate(&self) -> Result<()> {
         if self.vehicles.is_empty() { return invalid("vehicles: at least one vehicle is required"); }
         for (i, v) in self.vehicles.iter().enumerate() { v.validate(i)?; }
+        let n_axles: usize = self.vehicles.iter().map(|v| v.axle_offsets().len()).sum();
+        if n_axles > MAX_AXLES {
+            return invalid(format!("train: {n_axles} axles (train.cars, train.vehicles); at most {MAX_AXLES} (the contact coupling is dense in the wheels in contact)"));
+        }
         positive("speed_mps", self.speed_mps)?;
         let t = &self.track;
         positive("track.sleeper_spacing_m", t.sleeper_spacing_m)?;

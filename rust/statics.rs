@@ -91,9 +91,17 @@ fn solve_at(model: &Model, k_fact: &mut Cholesky, t: f64) -> Result<StaticState>
         let tol = 1e-11 * weight;
         let mut newton = ContactNewton::new(nc);
         let mut ok = false;
+        // Rounding floor of a contact force: δ is a difference of displacements of size |z|, known
+        // to ~ε|z|, so F = k δ is known to ~k ε |z|; a tolerance below it cannot be met (a light
+        // vehicle with a large spring sag on a stiff contact).
+        let kmax = (0..nc).map(|i| model.law.eval(i, 1e-4).1.max(model.law.stiffness[i])).fold(0.0, f64::max);
+        let mut tol = tol;
         for _ in 0..100 {
             let dstar: Vec<f64> = (0..nc).map(|i| d0[i] - z[zdof[i]]).collect();
-            let sol = newton.solve(&model.law, &hcc, &dstar, &mut f, tol * 1e-3, model.spec.solver.newton_max_iterations);
+            let scale = z.amax().max(dstar.iter().fold(0.0f64, |m, d| m.max(d.abs())));
+            let floor = 16.0 * f64::EPSILON * kmax * scale;
+            tol = tol.max(10.0 * floor);
+            let sol = newton.solve(&model.law, &hcc, &dstar, &mut f, (tol * 1e-3).max(floor), model.spec.solver.newton_max_iterations);
             if !sol.converged { return Err(TtbiError::Divergence(format!("static equilibrium: contact Newton failed at wheelset {}", cw[sol.worst]))); }
             let mut res = &kv * &z - &fg;
             for i in 0..nc { res[zdof[i]] -= f[i]; }

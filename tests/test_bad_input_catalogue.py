@@ -289,8 +289,7 @@ def test_counts_and_choices(d, needle):
                  marks=needs_guard("a defect that no wheel reaches is a typo, not a case: x0_m must lie on the wheel path")),
     pytest.param({"irregularity": {"shapes": [{"type": "corrugation", "wavelength_m": 0.05, "amplitude_m": 1e-4,
                                                "x_start_m": 20.0, "x_end_m": 10.0}]}},
-                 "irregularity.shapes[0].x_start_m", id="corrugation_start_after_end",
-                 marks=needs_guard("corrugation x_start_m must be < x_end_m")),
+                 "irregularity.shapes[0].x_start_m", id="corrugation_start_after_end"),
 ])
 def test_inconsistent_geometry(d, needle):
     with pytest.raises(CaseError) as e:
@@ -358,7 +357,6 @@ def test_wrong_types_in_a_case_file(toml_text, needle, tmp_path):
 
 
 # Found by tests/test_properties.py (its known_bug filter skips these until they pass).
-@needs_guard("a list or table where a preset or vehicle type name belongs raises TypeError (unhashable) in config.py")
 @pytest.mark.parametrize("toml_text, needle", [
     pytest.param("[train]\npreset = []\n", "train.preset", id="list_for_train_preset"),
     pytest.param("[bridge]\npreset = {}\n", "bridge.preset", id="table_for_bridge_preset"),
@@ -438,14 +436,12 @@ def test_case_file_missing_on_the_command_line(tmp_path):
     _assert_cli_refuses(p, "nope.toml", out_dir=tmp_path / "out")
 
 
-@needs_guard("load_case on a directory raises IsADirectoryError; should be a CaseError naming the path")
 def test_case_file_is_a_directory(tmp_path):
     with pytest.raises(CaseError) as e:
         ttbi.load_case(tmp_path)
     _assert_names(str(e.value), str(tmp_path))
 
 
-@needs_guard("load_case on a file that is not UTF-8 raises UnicodeDecodeError; should be a CaseError naming the file")
 def test_case_file_not_utf8(tmp_path):
     f = tmp_path / "case.toml"
     f.write_bytes(b"\xff\xfe[train]\n")
@@ -489,7 +485,6 @@ SIZE_BOMBS = [
 ]
 
 
-@needs_guard("size guard: refuse, before any work, a model or run too large for memory (steps x recorded values, DOFs, profile samples), naming the field")
 @pytest.mark.parametrize("expr, field", SIZE_BOMBS)
 def test_size_bombs_are_refused_before_any_work(expr, field):
     p = _run_guarded([sys.executable, "-c", _CHILD_API.format(expr=expr)])
@@ -498,7 +493,6 @@ def test_size_bombs_are_refused_before_any_work(expr, field):
     _assert_names(p.stdout, field)
 
 
-@needs_guard("size guard: `ttbi run` with solver.dt_s = 1e-9 aborts with SIGABRT; should exit 2 naming solver.dt_s")
 def test_dt_1e9_on_the_command_line(tmp_path):
     (tmp_path / "case.toml").write_text("[solver]\ndt_s = 1e-9\n")
     out = tmp_path / "out"
@@ -506,7 +500,6 @@ def test_dt_1e9_on_the_command_line(tmp_path):
     _assert_cli_refuses(p, "solver.dt_s", out_dir=out)
 
 
-@needs_guard("resolution guard: dt_s = 0.5 s runs 34 steps and reports a normal looking 4.566 mm")
 def test_time_step_too_coarse_to_mean_anything():
     calls = []
     with pytest.raises(CaseError) as e:
@@ -515,14 +508,12 @@ def test_time_step_too_coarse_to_mean_anything():
     assert calls == []
 
 
-@needs_guard("resolution guard: 1e6 km/h runs one step and reports 0.000 mm and 5653 kN")
 def test_speed_too_high_to_mean_anything():
     with pytest.raises(CaseError) as e:
         ttbi.simulate(ttbi.Case().with_speed_kmh(1e6))
     _assert_names(str(e.value), "speed_kmh")
 
 
-@needs_guard("resolution guard: `ttbi run --speed-kmh 1e6` should exit 2 naming the speed")
 def test_speed_too_high_on_the_command_line(tmp_path):
     _assert_cli_refuses(_run_cli(tmp_path, None, args=["--speed-kmh", "1e6"]), "speed", out_dir=tmp_path / "out")
 
@@ -539,7 +530,6 @@ def test_speed_flag_not_a_number(tmp_path):
 _SHORT_RUN = "[train]\ncars = 1\nspeed_kmh = 80.0\n"
 
 
-@needs_guard("--out is checked only after the whole run: result lost, traceback, exit 1; should exit 2 before the run, naming --out")
 def test_out_is_a_file(tmp_path):
     f = tmp_path / "taken"
     f.write_text("keep me\n")
@@ -549,7 +539,6 @@ def test_out_is_a_file(tmp_path):
     assert "ttbi run:" not in p.stdout  # no summary: refused before the run
 
 
-@needs_guard("--out under a file is checked only after the whole run; should exit 2 before the run, naming --out")
 def test_out_under_a_file(tmp_path):
     f = tmp_path / "taken"
     f.write_text("keep me\n")
@@ -563,8 +552,6 @@ def short_result():
     return ttbi.simulate(ttbi.Case(train=ttbi.Train(cars=1, speed_kmh=80.0)))
 
 
-@needs_guard("Result.to_csv into a missing directory silently creates the directories (even at the filesystem root); "
-             "should raise FileNotFoundError naming the directory and create nothing")
 @pytest.mark.parametrize("method", ["to_csv", "to_netcdf"])
 def test_writing_into_a_missing_directory(short_result, method, tmp_path):
     # Under tmp_path rather than at '/': the behaviour is the same, and a test must not litter '/'.
@@ -577,8 +564,8 @@ def test_writing_into_a_missing_directory(short_result, method, tmp_path):
 
 @pytest.mark.parametrize("accessor", ["displacement", "velocity", "acceleration", "bending_moment", "shear_force"])
 @pytest.mark.parametrize("x", [
-    pytest.param("mid", marks=needs_guard("res.bridge.acceleration('mid') raises a raw numpy UFuncTypeError")),
-    pytest.param(None, marks=needs_guard("res.bridge.acceleration(None) raises a raw numpy TypeError")),
+    "mid",
+    None,
     pytest.param(11.0, id="unrecorded"),
     pytest.param(NAN, id="nan"),
 ])

@@ -3,14 +3,12 @@
 * Case builder: any dict of tables, valid or not, gives a ``Case`` or a ``CaseError`` and never
   another exception; every ``Case`` it gives survives ``to_dict``/``from_dict`` and TOML round
   trips unchanged.
-* Contact laws: the Rust laws are not exposed to Python (``ttbi._core`` has only ``simulate``,
-  ``describe`` and ``timing_references``), so they are tested through short runs of one vehicle
-  over the end of the seed deck: at every recorded step the contact force must equal the law
-  applied to the penetration the run reports, δ = rail displacement + irregularity − wheel
-  displacement, with the law typed here from its definition (Zhai's Hertz coefficient, the
-  linear spring, the bonded spring). The Python helpers ``hertz_coefficient`` and
-  ``hertz_tangent_stiffness`` (which set the linearized stiffness and the time-step warning) are
-  tested against Zhai's per-wheel formula and a finite difference.
+* Contact laws: tested through short runs of one vehicle over the end of the seed deck: at every
+  recorded step the contact force must equal the law applied to the penetration the run reports,
+  δ = rail displacement + irregularity − wheel displacement, with the law typed here from its
+  definition (Zhai's Hertz coefficient, the linear spring, the bonded spring). The core's Hertz
+  coefficient (``ttbi._core.hertz_coefficient``, the one runs use) is tested against Zhai's
+  per-wheel formula.
 """
 from __future__ import annotations
 
@@ -27,7 +25,9 @@ from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E
 import ttbi  # noqa: E402
 from ttbi import CaseError  # noqa: E402
 from ttbi.config import case_from_toml  # noqa: E402
-from ttbi.simulate import G, hertz_coefficient, hertz_tangent_stiffness  # noqa: E402
+from ttbi._core import hertz_coefficient  # noqa: E402  (the core's own, the one runs use)
+
+G = 9.81  # m/s², typed: the reference must not read the core's constant
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -177,16 +177,6 @@ def test_hertz_coefficient_reproduces_zhai_per_wheel_law(radius_m, wheelset_load
     assert hertz_coefficient(radius_m) * delta ** 1.5 == pytest.approx(wheelset_load_N, rel=1e-12)
 
 
-@settings(max_examples=200, **SETTINGS)
-@given(st.floats(1e10, 1e12), st.floats(1e2, 1e6))
-def test_hertz_tangent_stiffness_is_the_derivative(c_h, load_N):
-    delta = (load_N / c_h) ** (2 / 3)
-    h = 1e-4 * delta
-    fd = (c_h * (delta + h) ** 1.5 - c_h * (delta - h) ** 1.5) / (2 * h)
-    # Central difference of δ^1.5: truncation (h/δ)^2 / 24 relative ≈ 4e-10; rounding ~1e-12 / 1e-4.
-    assert hertz_tangent_stiffness(c_h, load_N) == pytest.approx(fd, rel=1e-7)
-
-
 def _law(contact, k_c, c_h, delta):
     if contact == "hertz":
         return np.where(delta > 0, c_h * np.clip(delta, 0, None) ** 1.5, 0.0)
@@ -219,18 +209,12 @@ def one_vehicle_runs(draw):
 def test_contact_force_is_the_law_of_the_reported_penetration(case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        try:
-            r = ttbi.simulate(case)
-        except RuntimeError as e:
-            # Known core bug, test_static_equilibrium_of_a_light_vehicle_on_a_stiff_contact (strict
-            # xfail): drop this filter when that test passes.
-            hypothesis.assume("static equilibrium: contact Newton failed" not in str(e))
-            raise
+        r = ttbi.simulate(case)
     s = case.solver
     v = case.train.vehicles[0]
-    weight = v.total_mass_kg * G
+    weight = (v.mass_kg + getattr(v, "wheel_mass_kg", 0.0)) * G
     # The wheel is the vehicle's last DOF (sprung mass: mass_z, wheel_z; moving mass: its one DOF).
-    z_wheel = r.vehicle.displacement[:, -1]
+    z_wheel = r.vehicle.displacement()[:, -1]
     delta = r.rail_displacement[:, 0] + r.irregularity[:, 0] - z_wheel
     f = r.contact_force[:, 0]
     expected = _law(s.contact, s.contact_stiffness_N_per_m, zhai_hertz_coefficient(s.wheel_radius_m), delta)
@@ -259,9 +243,6 @@ def test_fuzz_case_loader_smoke():
     assert "CaseError" in p.stdout and "accepted" in p.stdout, p.stdout
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: the static-equilibrium contact Newton (rust/statics.rs) stops at "
-                   "1e-14 x the vehicles' weight, below the rounding k_C x ulp(penetration) for a light vehicle on a stiff "
-                   "linear/bonded contact, so a valid case fails with 'static equilibrium: contact Newton failed'")
 @pytest.mark.parametrize("contact", ["linear", "bonded"])
 def test_static_equilibrium_of_a_light_vehicle_on_a_stiff_contact(contact):
     """Found by hypothesis (Python 3.9 run of test_contact_force_is_the_law_of_the_reported_penetration):

@@ -187,6 +187,10 @@ def _shape_values(x: np.ndarray, shapes) -> np.ndarray:
 SHAPES = {"dip": cosine_dip, "bump": bump, "joint": rail_joint, "corrugation": corrugation}
 
 
+# Samples a generated profile may have (~1 GB of work arrays); 10 km at 1 mm is 1e7.
+MAX_PROFILE_SAMPLES = 5e7
+
+
 def profile_for(irr: Irregularity, x_range_m: Optional[Tuple[float, float]] = None) -> Tuple[np.ndarray, np.ndarray]:
     """Samples (x, r) for the core over ``x_range_m`` (the wheels' travel); empty arrays for a
     smooth track without shapes. Random profiles start at the range's start."""
@@ -200,6 +204,10 @@ def profile_for(irr: Irregularity, x_range_m: Optional[Tuple[float, float]] = No
         raise CaseError("irregularity: a generated profile needs the range of the wheels' travel")
     lo, hi = x_range_m
     lo, hi = lo - 2 * irr.dx_m, hi + 2 * irr.dx_m
+    n_samples = (hi - lo) / irr.dx_m
+    if n_samples > MAX_PROFILE_SAMPLES:
+        raise CaseError(f"irregularity.dx_m = {irr.dx_m}: the profile over the wheels' travel ({lo:.1f} .. {hi:.1f} m) would "
+                        f"have {n_samples:.2e} samples (at most {MAX_PROFILE_SAMPLES:.0e}); use a larger dx_m")
     if irr.type == "smooth":
         n = int(math.ceil((hi - lo) / irr.dx_m)) + 1
         x = lo + irr.dx_m * np.arange(n)

@@ -250,6 +250,8 @@ class Corrugation:
         for k in ("x_start_m", "x_end_m"):
             if getattr(self, k) is not None:
                 number(f"{path}.{k}", getattr(self, k))
+        if self.x_start_m is not None and self.x_end_m is not None and self.x_start_m >= self.x_end_m:
+            raise CaseError(f"{path}.x_start_m = {self.x_start_m}: must be < x_end_m = {self.x_end_m}")
 
 
 SHAPE_TYPES = {"dip": Dip, "bump": Bump, "joint": Joint, "corrugation": Corrugation}
@@ -402,8 +404,8 @@ class Solver:
         number(f"{path}.approach_m", self.approach_m)
         non_negative(f"{path}.departure_m", self.departure_m)
         non_negative(f"{path}.free_vibration_s", self.free_vibration_s)
-        number(f"{path}.newmark_beta", self.newmark_beta)
-        number(f"{path}.newmark_gamma", self.newmark_gamma)
+        positive(f"{path}.newmark_beta", self.newmark_beta)
+        positive(f"{path}.newmark_gamma", self.newmark_gamma)
         msg = _core.newmark_stability_error(float(self.newmark_beta), float(self.newmark_gamma))
         if msg:
             raise CaseError(msg)
@@ -514,7 +516,7 @@ def vehicle_from_dict(path: str, t) -> Vehicle:
     if not isinstance(t, dict):
         raise CaseError(f"{path}: must be a table with a 'type' key, got {t!r}")
     typ = t.get("type")
-    if typ not in VEHICLE_TYPES:
+    if not isinstance(typ, str) or typ not in VEHICLE_TYPES:
         raise CaseError(f"{path}.type = {typ!r}: unknown vehicle type; allowed: {', '.join(map(repr, VEHICLE_TYPES))}")
     return _build(VEHICLE_TYPES[typ], path, {k: v for k, v in t.items() if k != "type"})
 

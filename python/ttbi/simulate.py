@@ -17,8 +17,9 @@ import numpy as np
 from . import _core
 from .errors import CaseError
 from .irregularity import excitation_max_frequency_Hz, profile_for, slopes_for
-from .model import Case, MovingForce
+from .model import Case
 from .result import Result
+from .vehicles import spec_dict
 
 
 class ResolutionWarning(UserWarning):
@@ -35,17 +36,6 @@ def recorded_sections(case: Case):
     else:
         xs = list(case.output.sections_m) + mids
     return sorted(set(round(float(x), 9) for x in xs))
-
-
-def _vehicle_spec(v):
-    d = {f: getattr(v, f) for f in v.__dataclass_fields__ if f != "type"}
-    d["type"] = v.type
-    if isinstance(v, MovingForce):
-        d["axle_loads_N"] = list(v.axle_loads_N)
-        d["axle_offsets_m"] = list(v.axle_offsets_m)
-        if v.length_m is None:
-            d.pop("length_m")
-    return d
 
 
 def _decks(case: Case):
@@ -75,7 +65,7 @@ def _base_spec(case: Case) -> dict:
         solver["contact_stiffness_N_per_m"] = s.contact_stiffness_N_per_m
     return dict(
         schema_version=_core.SPEC_SCHEMA_VERSION,
-        vehicles=[_vehicle_spec(v) for v in case.train.resolved_vehicles],
+        vehicles=[spec_dict(v) for v in case.train.resolved_vehicles],
         speed_mps=case.train.speed_mps,
         track=track,
         decks=_decks(case),

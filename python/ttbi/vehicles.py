@@ -42,6 +42,7 @@ class Car:
                 non_negative(f"{path}.{f.name}", v)
             else:
                 positive(f"{path}.{f.name}", v)
+        check_with_core(self, path)
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,7 @@ class SprungMass:
         non_negative(f"{path}.damping_Ns_per_m", self.damping_Ns_per_m)
         non_negative(f"{path}.wheel_mass_kg", self.wheel_mass_kg)
         non_negative(f"{path}.length_m", self.length_m)
+        check_with_core(self, path)
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,7 @@ class MovingMass:
     def validate(self, path: str) -> None:
         positive(f"{path}.mass_kg", self.mass_kg)
         non_negative(f"{path}.length_m", self.length_m)
+        check_with_core(self, path)
 
 
 @dataclass(frozen=True)
@@ -97,11 +100,33 @@ class MovingForce:
             non_negative(f"{path}.axle_offsets_m[{i}]", o)
         if self.length_m is not None:
             non_negative(f"{path}.length_m", self.length_m)
+        check_with_core(self, path)
 
 
 def raise_case(msg: str):
     from .errors import CaseError
     raise CaseError(msg)
+
+
+def spec_dict(v) -> dict:
+    """The vehicle as the core's spec reads it (rust/spec.rs VehicleSpec)."""
+    d = {f.name: getattr(v, f.name) for f in dataclasses.fields(v) if f.init}
+    d["type"] = v.type
+    if isinstance(v, MovingForce):
+        d["axle_loads_N"] = list(v.axle_loads_N)
+        d["axle_offsets_m"] = list(v.axle_offsets_m)
+        if v.length_m is None:
+            d.pop("length_m")
+    return d
+
+
+def check_with_core(v, path: str) -> None:
+    """The core's rules for how a vehicle's numbers fit together (rust/spec.rs), at construction."""
+    import json
+    from . import _core
+    msg = _core.vehicle_error(json.dumps(spec_dict(v)))
+    if msg:
+        raise_case(msg.replace("vehicles[0].", f"{path}.").replace("vehicles[0]", path))
 
 
 Vehicle = Union[Car, SprungMass, MovingMass, MovingForce]
