@@ -174,11 +174,15 @@ pub struct SupportSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DampingFit {
-    /// The girder plus any track mass smeared onto it (ttbi's default).
+    /// The deck beam as modelled: the girder plus any track mass smeared onto it
+    /// (ballast_mass_on_deck); ttbi's default.
     #[default]
-    WithTrackMass,
+    Deck,
     /// The bare girder (TTB-2D).
     BareGirder,
+    /// The deck plus every track mass riding on it, per length: rail, and the chain's masses
+    /// (sleeper, ballast) per sleeper spacing — closer to the loaded deck's frequencies.
+    WithTrackMass,
 }
 
 #[derive(Debug, Clone, Deserialize)]

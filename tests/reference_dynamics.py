@@ -41,10 +41,13 @@ class TrackOnDecks:
     strictly inside it. Deck mass per length includes any smeared mass the caller adds."""
 
     def __init__(self, rail_EI, rail_mu, spacing, x_from, x_to, decks, chain_bridge, chain_ground,
-                 extra_rail_points=(), deck_points=(), h_rail=None, h_deck=0.3):
+                 extra_rail_points=(), deck_points=(), h_rail=None, h_deck=0.3, offset=None):
+        # Sleepers at offset + j·spacing (default offset spacing/2); offset 0 puts one on every
+        # support of decks whose lengths are multiples of the spacing (TTB-2D's layout).
         self.spacing = spacing
-        j0, j1 = int(np.floor(x_from / spacing - 0.5)), int(np.ceil(x_to / spacing - 0.5))
-        self.sleepers = (np.arange(j0, j1 + 1) + 0.5) * spacing
+        offset = spacing / 2 if offset is None else offset
+        j0, j1 = int(np.floor((x_from - offset) / spacing)), int(np.ceil((x_to - offset) / spacing))
+        self.sleepers = offset + np.arange(j0, j1 + 1) * spacing
         self.decks = decks  # list of dicts: x0, L, EI, mu
         h_rail = spacing / 2 if h_rail is None else h_rail
         self.rail_x = _mesh(list(self.sleepers) + list(extra_rail_points), h_rail)

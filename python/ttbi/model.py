@@ -127,7 +127,7 @@ class Track:
 
 
 # ----------------------------------------------------------------------------- bridge
-DAMPING_FITS = ("with_track_mass", "bare_girder")
+DAMPING_FITS = ("deck", "bare_girder", "with_track_mass")
 
 
 @dataclass(frozen=True)
@@ -135,9 +135,12 @@ class Bridge:
     """Decks in series, each simply supported (``continuous = false``), or one continuous beam
     over all spans (``continuous = true``). Supports are rigid unless
     ``support_vertical_stiffness_N_per_m`` is given; ``support_rotational_stiffness_Nm_per_rad``
-    restrains rotation (0 = free). ``damping_fit``: Rayleigh damping fitted to the first two
-    frequencies of the deck with any track mass smeared on it (``with_track_mass``, the
-    default) or of the bare girder (``bare_girder``, TTB-2D). Fields not given come from
+    restrains rotation (0 = free). ``damping_fit``: the mass whose first two frequencies the
+    deck's Rayleigh damping is fitted to: the deck beam as modelled, i.e. the girder plus any
+    track mass smeared onto it (``deck``, the default); the bare girder (``bare_girder``,
+    TTB-2D); or the deck plus all track mass riding on it per length — rail, sleepers, ballast
+    (``with_track_mass``). With the track's masses as separate DOFs the whole system's first
+    mode carries less than the target ratio (docs/model.md). Fields not given come from
     ``preset``."""
     preset: str = "cat_linh_ha_dong_30m"
     spans_m: Optional[Tuple[float, ...]] = None
@@ -149,7 +152,7 @@ class Bridge:
     continuous: bool = False
     support_vertical_stiffness_N_per_m: Optional[float] = None
     support_rotational_stiffness_Nm_per_rad: float = 0.0
-    damping_fit: str = "with_track_mass"
+    damping_fit: str = "deck"
 
     def __post_init__(self):
         p = presets.BRIDGES.get(self.preset) if isinstance(self.preset, str) else None
