@@ -126,7 +126,7 @@ class Result:
         return (self.contact_force <= 0.0) & self.interacting[None, :]
 
     def summary(self) -> dict:
-        """The summary.json contract of DESIGN §4 (keys may be added, never renamed)."""
+        """The summary (summary.json; keys may be added, never renamed: other tools rely on them)."""
         c = self.case
         spans = []
         for i, (x0, L) in enumerate(zip(c.bridge.span_starts_m, c.bridge.spans_m)):

@@ -55,7 +55,7 @@ class Spectrum:
 
 
 # FRA classes in the seed paper's eq. 4 form (Fryba, Dynamics of Railway Bridges, 1996; the
-# parameter set of shared/reference/seed_case.md and TTB-2D): A_v in m (per class 1..6).
+# parameter set of the seed case, docs/seed_case.md, and TTB-2D): A_v in m (per class 1..6).
 FRA_A_V_M = {1: 15.53e-8, 2: 8.85e-8, 3: 4.92e-8, 4: 2.75e-8, 5: 1.57e-8, 6: 0.98e-8}
 FRA_OMEGA1 = 23.3e-3  # cycles/m
 FRA_OMEGA2 = 13.1e-2  # cycles/m
