@@ -128,3 +128,42 @@ def test_ctrl_c_stops_the_command_cleanly(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err
     assert not (out / "summary.json").exists() and not (out / "result.nc").exists()
+
+
+FAST = ["--set", "train.cars=1", "--set", "solver.approach_m=5.0", "--set", "solver.departure_m=2.0", "--quiet"]
+
+
+def test_result_folder_is_all_or_nothing_and_replaces_the_previous_run(tmp_path, monkeypatch, capsys):
+    """A run's files land together with a manifest; a later run into the same folder removes the
+    files the earlier one wrote and it does not (an irregularity figure after a smooth run), never
+    a file no manifest lists; a run interrupted while writing leaves the previous results exactly
+    as they were, no temporary folder, and says so."""
+    from ttbi import cli
+    out = tmp_path / "out"
+    assert cli.main(["run", "--set", "irregularity.type=fra", "--out", str(out), *FAST]) == 0
+    first = json.loads((out / "manifest.json").read_text())["files"]
+    assert "irregularity.png" in first and (out / "irregularity.png").exists()
+    (out / "my_notes.txt").write_text("the user's own file")
+    assert cli.main(["run", "--out", str(out), *FAST]) == 0
+    second = json.loads((out / "manifest.json").read_text())["files"]
+    assert "irregularity.png" not in second and not (out / "irregularity.png").exists()
+    assert (out / "my_notes.txt").read_text() == "the user's own file"
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    import ttbi.plots
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(ttbi.plots, "standard_figures", interrupted)
+    capsys.readouterr()
+    assert cli.main(["run", "--set", "train.speed_kmh=60", "--out", str(out), *FAST]) == 130
+    assert "still holds the previous run's results" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_bad_out_is_refused_before_the_run(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("not a folder")
+    for out in (taken, taken / "below"):
+        p = ttbi_cli("run", "--out", str(out), *FAST)
+        assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert taken.read_text() == "not a folder"
