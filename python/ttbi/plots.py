@@ -177,7 +177,7 @@ def model_sketch(case, path, facts=None) -> str:
     for i, dk in enumerate(facts["decks"]):
         x0, L = dk["x_start_m"], dk["length_m"]
         ax.add_patch(plt.Rectangle((x0, -1.6), L, 0.5, facecolor="0.55", edgecolor="k", lw=0.6))
-        ax.text(x0 + L / 2, -1.35, f"deck {i + 1}: {L:g} m, f1 = {dk['frequencies_Hz'][0]:.2f} Hz", ha="center", va="center", fontsize=7, color="w")
+        ax.text(x0 + L / 2, -1.35, f"deck {i + 1}: {L:g} m\nf1 {dk['frequencies_Hz'][0]:.2f} Hz", ha="center", va="center", fontsize=6.5, color="w")
         for s_ in dk["supports"]:
             rigid = s_["vertical_stiffness_N_per_m"] is None
             ax.plot([s_["x_m"]], [-1.75], "^" if rigid else "v", color="k" if rigid else "C1", ms=8, ls="none")
@@ -189,7 +189,7 @@ def model_sketch(case, path, facts=None) -> str:
     if len(facts["decks"]) > 1:
         ax.plot([], [], color="r", lw=1.5, label="deck joint (decks coupled through the track only)")
     if b.continuous and len(b.spans_m) > 1:
-        ax.text(b.length_m / 2, -2.0, "one continuous deck over all supports", fontsize=7, ha="center", va="center")
+        ax.text(b.length_m / 2, -0.3, "one continuous deck over all supports", fontsize=7, ha="center", va="center")
     L = b.length_m
     if t.preset != "none":
         ax.plot([lo, hi], [-0.55, -0.55], color="k", lw=2, label="rail")
@@ -202,10 +202,10 @@ def model_sketch(case, path, facts=None) -> str:
         ax.add_patch(plt.Rectangle((lo, -1.0), 0 - lo, 0.2, color="tan", alpha=0.7))
         ax.add_patch(plt.Rectangle((L, -1.0), hi - L, 0.2, color="tan", alpha=0.7))
         name = lambda chain: "-".join([l["name"] + ("-" + l["mass_name"] if l["mass_name"] else "") for l in chain])
-        ax.text(lo + 1, -0.9, "embankment: rail-" + name(facts["embankment_chain"]) + "-ground", fontsize=7, va="center")
+        ax.text(lo + 1, -0.9, "embankment: rail-" + name(facts["embankment_chain"]) + "-ground", fontsize=6.5, va="center")
         ax.add_patch(plt.Rectangle((0, -1.0), L, 0.2, color="lightsteelblue", alpha=0.8))
         extra = f" (+{facts['deck_added_mass_kg_per_m']:.0f} kg/m on the deck)" if facts["deck_added_mass_kg_per_m"] else ""
-        ax.text(L / 2, -0.9, f"{t.preset}: rail-" + name(facts["bridge_chain"]) + "-deck" + extra, fontsize=7, ha="center", va="center")
+        ax.text(L / 2, -2.0, f"on the bridge ({t.preset}): rail-" + name(facts["bridge_chain"]) + "-deck" + extra, fontsize=7, ha="center", va="center")
     else:
         ax.plot([lo, 0], [-1.1, -1.1], color="k", lw=2, label="rigid ground")
         ax.plot([L, hi], [-1.1, -1.1], color="k", lw=2)
@@ -217,7 +217,7 @@ def model_sketch(case, path, facts=None) -> str:
     front = max(facts["wheel_x0_m"])
     ax.annotate("direction of travel", xy=(front + 0.12 * span, 1.2), xytext=(front, 1.2), arrowprops=dict(arrowstyle="->", lw=1.5), fontsize=8, va="center")
     ax.set_xlim(lo - 2, hi + 2)
-    ax.set_ylim(-2.2, 1.6)
+    ax.set_ylim(-2.25, 1.6)
     ax.set_yticks([])
     ax.set_xlabel("x (m) from the first deck's start (vertical: schematic)")
     ax.set_title(f"Model sketch — {len(facts['vehicles'])} vehicle(s) at t = 0; {describe_case(case)}", fontsize=9)
