@@ -100,32 +100,6 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
     Ok(d)
 }
 
-/// Model facts without running: DOF count, deck frequencies (rad/s), Rayleigh coefficients,
-/// number of steps, static contact forces. Used by `ttbi show` and by the dt check.
-#[pyfunction]
-fn describe<'py>(py: Python<'py>, spec_json: String) -> PyResult<Bound<'py, PyDict>> {
-    let res = py.detach(move || catch_unwind(AssertUnwindSafe(|| -> crate::Result<_> {
-        let spec = crate::ModelSpec::from_json(&spec_json)?;
-        let model = crate::Model::build(spec)?;
-        let st = crate::statics::solve(&model)?;
-        Ok((model.n_dof(), model.n_steps, model.infra.deck_omegas.clone(), model.infra.deck_rayleigh.clone(), model.infra.rail_rayleigh, st.f, model.layout.front_axle_x0, model.layout.sleepers.len()))
-    })));
-    let (n_dof, n_steps, om, ray, rail, f, x0, n_sl) = match res {
-        Ok(r) => r.map_err(to_py_err)?,
-        Err(_) => return Err(PyRuntimeError::new_err("internal error in the ttbi core (please report)")),
-    };
-    let d = PyDict::new(py);
-    d.set_item("n_dof", n_dof)?;
-    d.set_item("n_steps", n_steps)?;
-    d.set_item("deck_omegas_rad_per_s", om)?;
-    d.set_item("deck_rayleigh", ray)?;
-    d.set_item("rail_rayleigh", rail)?;
-    d.set_item("static_contact_force", f)?;
-    d.set_item("front_axle_x0_m", x0)?;
-    d.set_item("n_sleepers", n_sl)?;
-    Ok(d)
-}
-
 /// Benchmark references on the model of `spec_json`: (seconds per solve with the stored
 /// factor, seconds per step of the rebuild-and-refactor strategy). See rust/baseline.rs.
 #[pyfunction]
@@ -236,7 +210,6 @@ fn hertz_coefficient(wheel_radius_m: f64) -> f64 { crate::contact::hertz_coeffic
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(timing_references, m)?)?;
-    m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(resolve, m)?)?;
     m.add_function(wrap_pyfunction!(matrices, m)?)?;
     m.add_function(wrap_pyfunction!(newmark_stability_error, m)?)?;

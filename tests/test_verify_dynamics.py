@@ -330,7 +330,7 @@ def test_rayleigh_damping_with_the_track_on_the_deck(preset):
     frequencies of that deck alone on its supports, with its μ including only the smeared mass
     (m_BA/L_S for ``ballast_mass_on_deck``, nothing for ``ballasted``); rail, sleepers (and the
     ballast masses of ``ballasted``) are undamped here (all track dampers and ζ_R set to 0).
-    (a) describe()'s α, β equal the closed form from ω_n = (nπ/L)² √(EI/μ_fit) (1e-6: mesh
+    (a) the core's α, β (ttbi.resolve) equal the closed form from ω_n = (nπ/L)² √(EI/μ_fit) (1e-6: mesh
     accuracy of ω1, ω2). (b) The track masses m_t per length ride on the deck almost rigidly
     (chain frequencies ≥ 18× f1), so mode 1 of the whole has ζ_sys = √r ζ with r = μ_fit/(μ_fit +
     m_t) (derived: ζ_sys = (α m_d + β k_d)/(2 ω_s (m_d + m_t)), ω_s² = k_d/(m_d + m_t)). Measured
@@ -368,7 +368,7 @@ def test_ballast_mass_on_deck_first_frequency_matches_eigen_reference():
     ω̃ = (2/dt) atan(ω dt/2): tolerance 1e-5 (peak-time interpolation; measured 1.7e-7); and
     (b) the closed form (π/L)² √(EI/(μ + m_BA/L_S + m_R + m_S/L_S)) with the track riding
     rigidly: 0.5 % (track springs and the rail's continuity add ~0.1 %). Without the smeared mass
-    the frequency would be 3.5 % higher. (describe()'s deck ω1 with μ + m_BA/L_S alone is
+    the frequency would be 3.5 % higher. (the core's deck ω1 with μ + m_BA/L_S alone is
     checked in test_verify_track.py.)"""
     dt = 1e-3
     t_ = dataclasses.replace(UNDAMPED_TRACK, preset="ballast_mass_on_deck")

@@ -54,12 +54,11 @@ def test_ballastless_track_on_rigid_deck_matches_discrete_supports():
 def test_ballast_mass_on_deck_adds_mass_to_the_deck():
     """TTB-2D's variant smears m_BA / L_S onto the deck: the first deck frequency must be the
     closed form (π/L)² √(EI/(μ + m_BA/L_S)) (to the 1e-6 mesh accuracy)."""
-    import json
     case = ttbi.Case(track=ttbi.Track(preset="ballast_mass_on_deck"))
-    d = ttbi._core.describe(json.dumps(ttbi.build_spec(case)))
+    f1_Hz = ttbi.resolve(case)["decks"][0]["frequencies_Hz"][0]
     b, t = case.bridge, case.track
     w1 = (np.pi / 30.0) ** 2 * np.sqrt(b.E_Pa * b.I_m4 / (b.mass_per_length_kg_per_m + t.ballast_mass_kg / t.sleeper_spacing_m))
-    assert abs(d["deck_omegas_rad_per_s"][0][0] - w1) < 1e-6 * w1
+    assert abs(2 * np.pi * f1_Hz - w1) < 1e-6 * w1
 
 
 @pytest.mark.parametrize("track", ["ballasted", "ballastless", "ballast_mass_on_deck"])
