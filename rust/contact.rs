@@ -44,8 +44,11 @@ pub fn hertz_coefficient(wheel_radius_m: f64) -> f64 {
 pub struct ContactSolution {
     pub iterations: usize,
     pub converged: bool,
-    /// Index of the wheel with the largest residual when not converged.
+    /// Index of the wheel with the largest residual (a NaN residual counts as the largest)
+    /// when not converged.
     pub worst: usize,
+    /// The final residual max|R| (N); NaN when a residual or penetration is not finite.
+    pub residual: f64,
 }
 
 /// Work space of the contact Newton, allocated once per run.
@@ -90,15 +93,19 @@ impl ContactNewton {
     fn residual(law: &Law, g: &DMatrix<f64>, d_star: &[f64], f: &[f64], dlt: &mut [f64], r: &mut DVector<f64>) -> f64 {
         let n = f.len();
         let mut norm: f64 = 0.0;
+        let mut finite = true;
         for i in 0..n {
             let mut d = d_star[i];
             for j in 0..n { d -= g[(i, j)] * f[j]; }
             dlt[i] = d;
             let (fi, _) = law.eval(i, d);
             r[i] = f[i] - fi;
+            // f64::max drops NaN: a non-finite residual must never look converged. (The Hertz
+            // and linear laws map a NaN penetration to zero force, so δ is checked too.)
+            if !(r[i].is_finite() && d.is_finite()) { finite = false; }
             norm = norm.max(r[i].abs());
         }
-        norm
+        if finite { norm } else { f64::NAN }
     }
 
     /// Solve f = F(δ* − G f) in place (f holds the initial guess, e.g. the previous step's
@@ -106,11 +113,11 @@ impl ContactNewton {
     /// `tol` is absolute (N).
     pub fn solve(&mut self, law: &Law, g: &DMatrix<f64>, d_star: &[f64], f: &mut [f64], tol: f64, max_iter: usize) -> ContactSolution {
         let n = f.len();
-        if n == 0 { return ContactSolution { iterations: 0, converged: true, worst: 0 }; }
+        if n == 0 { return ContactSolution { iterations: 0, converged: true, worst: 0, residual: 0.0 }; }
         let mut rnorm = Self::residual(law, g, d_star, f, &mut self.dlt, &mut self.r);
         for it in 0..max_iter {
             if rnorm <= tol {
-                return ContactSolution { iterations: it, converged: true, worst: 0 };
+                return ContactSolution { iterations: it, converged: true, worst: 0, residual: rnorm };
             }
             for i in 0..n {
                 let (_, kt) = law.eval(i, self.dlt[i]);
@@ -132,8 +139,10 @@ impl ContactNewton {
             }
         }
         let converged = rnorm <= tol;
-        let worst = (0..n).max_by(|&a, &b| self.r[a].abs().partial_cmp(&self.r[b].abs()).unwrap()).unwrap_or(0);
-        ContactSolution { iterations: max_iter, converged, worst }
+        // NaN ranks above every number: the wheel where the state broke down is named.
+        let bad = |i: usize| { let (r, d) = (self.r[i].abs(), self.dlt[i]); if r.is_finite() && d.is_finite() { r } else { f64::INFINITY } };
+        let worst = (0..n).max_by(|&a, &b| bad(a).total_cmp(&bad(b))).unwrap_or(0);
+        ContactSolution { iterations: max_iter, converged, worst, residual: rnorm }
     }
 
     /// Penetrations δ of the last residual evaluation (consistent with the returned f).
@@ -179,6 +188,29 @@ mod tests {
         assert_eq!(b.eval(0, -1e-4).0, -1e5);
         let h = Law { kind: ContactLaw::Hertz, hertz: 1e11, stiffness: vec![] };
         assert_eq!(h.eval(0, -1e-9), (0.0, 0.0));
+    }
+
+    #[test]
+    fn non_finite_input_is_never_converged_and_never_panics() {
+        // A NaN or infinite penetration under every law: the solve ends unconverged, reports a
+        // NaN residual and names the wheel with the bad value (before this, f64::max dropped the
+        // NaN and Hertz/linear reported convergence; bonded panicked in partial_cmp().unwrap()).
+        let g = DMatrix::from_row_slice(2, 2, &[2e-9, 0.5e-9, 0.5e-9, 1e-9]);
+        for kind in [ContactLaw::Hertz, ContactLaw::Linear, ContactLaw::Bonded] {
+            let law = Law { kind, hertz: 1.6e11, stiffness: vec![1e9, 1e9] };
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let d_star = [1e-4, bad];
+                let mut f = [1e4, 1e4];
+                let sol = ContactNewton::new(2).solve(&law, &g, &d_star, &mut f, 1e-8, 30);
+                assert!(!sol.converged, "{kind:?} {bad}");
+                assert!(sol.residual.is_nan());
+                assert_eq!(sol.worst, 1, "{kind:?} {bad}");
+            }
+            // A NaN initial guess too.
+            let mut f = [f64::NAN, 0.0];
+            let sol = ContactNewton::new(2).solve(&law, &g, &[1e-4, 1e-5], &mut f, 1e-8, 30);
+            assert!(!sol.converged && sol.residual.is_nan(), "{kind:?} NaN guess");
+        }
     }
 
     #[test]

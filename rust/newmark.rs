@@ -1,4 +1,7 @@
-//! Newmark-β integration constants (displacement form).
+//! Newmark-β integration constants (displacement form), and the infrastructure's Newmark
+//! right-hand side M q₁ + C q₂ for k runs at once.
+use crate::assembly::Csc;
+
 #[derive(Debug, Clone, Copy)]
 pub struct Newmark {
     pub dt: f64,
@@ -42,6 +45,108 @@ impl Newmark {
             u[i] = u_new[i];
         }
     }
+    /// `update`, and whether every new u, v, a is finite (checked in the same pass, so a
+    /// non-finite state is caught on the step it appears at almost no cost).
+    #[inline]
+    pub fn update_checked(&self, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
+        let n = u.len();
+        assert!(u_new.len() == n && v.len() == n && a.len() == n);
+        let mut ok = true;
+        for i in 0..n {
+            let a_new = self.a0 * (u_new[i] - u[i]) - self.a2 * v[i] - self.a3 * a[i];
+            let v_new = v[i] + self.dt * ((1.0 - self.gamma) * a[i] + self.gamma * a_new);
+            v[i] = v_new;
+            a[i] = a_new;
+            u[i] = u_new[i];
+            // finite ⇔ x − x == 0 (NaN and ±∞ give NaN): one subtraction, branch-free.
+            ok &= (a_new - a_new) + (v_new - v_new) + (u_new[i] - u_new[i]) == 0.0;
+        }
+        ok
+    }
+}
+
+/// M and C on their shared sparsity pattern, stored by rows (both are symmetric), so that
+/// y = M q₁ + C q₂ is one gather pass; for k runs with interleaved states (entry (i, m) at
+/// i·k + m) the pattern is walked once for all of them. Each run's sum runs over the same
+/// entries in the same order whatever k is, so its result does not depend on k.
+#[derive(Debug, Clone)]
+pub struct NewmarkRhs {
+    pub n: usize,
+    row_ptr: Vec<usize>,
+    col_idx: Vec<usize>,
+    m: Vec<f64>,
+    c: Vec<f64>,
+    q1: Vec<f64>,
+    q2: Vec<f64>,
+}
+
+impl NewmarkRhs {
+    pub fn new(m: &Csc, c: &Csc) -> NewmarkRhs {
+        // (row, col) order: a symmetric matrix's CSC by columns is its CSR by rows.
+        let mut t: Vec<(usize, usize, f64, f64)> = m.triplets().into_iter().map(|(i, j, v)| (i, j, v, 0.0)).collect();
+        t.extend(c.triplets().into_iter().map(|(i, j, v)| (i, j, 0.0, v)));
+        t.sort_by_key(|a| (a.0, a.1));
+        let n = m.n;
+        let mut row_ptr = vec![0usize; n + 1];
+        let (mut col_idx, mut mv, mut cv) = (Vec::new(), Vec::new(), Vec::new());
+        let mut last = None;
+        for (i, j, a, b) in t {
+            if last == Some((i, j)) {
+                *mv.last_mut().unwrap() += a;
+                *cv.last_mut().unwrap() += b;
+            } else {
+                col_idx.push(j);
+                mv.push(a);
+                cv.push(b);
+                row_ptr[i + 1] += 1;
+                last = Some((i, j));
+            }
+        }
+        for i in 0..n { row_ptr[i + 1] += row_ptr[i]; }
+        NewmarkRhs { n, row_ptr, col_idx, m: mv, c: cv, q1: Vec::new(), q2: Vec::new() }
+    }
+
+    /// y = M q1 + C q2 with q1 = a0 u + a2 v + a3 a and q2 = a1 u + a4 v + a5 a, for the k runs
+    /// interleaved in u, v, a and y (length n·k).
+    pub fn compute(&mut self, nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], k: usize, y: &mut [f64]) {
+        let n = self.n;
+        assert!(u.len() == n * k && v.len() == n * k && a.len() == n * k && y.len() == n * k, "Newmark right-hand side: n × k");
+        self.q1.resize(n * k, 0.0);
+        self.q2.resize(n * k, 0.0);
+        nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
+        let mut m0 = 0;
+        while m0 < k {
+            // Blocks of 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
+            match k - m0 {
+                r if r >= 8 => { self.gather::<8>(k, m0, y); m0 += 8; }
+                r if r >= 4 => { self.gather::<4>(k, m0, y); m0 += 4; }
+                r if r >= 2 => { self.gather::<2>(k, m0, y); m0 += 2; }
+                _ => { self.gather::<1>(k, m0, y); m0 += 1; }
+            }
+        }
+    }
+
+    fn gather<const W: usize>(&self, k: usize, m0: usize, y: &mut [f64]) {
+        let (q1, q2) = (&self.q1, &self.q2);
+        // SAFETY: built in `new` from triplets of n × n matrices: row_ptr has n + 1
+        // non-decreasing entries ending at col_idx.len() == m.len() == c.len(), every column
+        // index is < n; q1, q2 and y have length n·k (asserted in `compute`) and m0 + W <= k.
+        // Unchecked loads halve the cost of this gather, the largest part of a step after the solve.
+        unsafe {
+            for i in 0..self.n {
+                let (s, e) = (*self.row_ptr.get_unchecked(i), *self.row_ptr.get_unchecked(i + 1));
+                let mut acc = [0.0f64; W];
+                for p in s..e {
+                    let base = *self.col_idx.get_unchecked(p) * k + m0;
+                    let (mp, cp) = (*self.m.get_unchecked(p), *self.c.get_unchecked(p));
+                    for w in 0..W { acc[w] += mp * q1.get_unchecked(base + w) + cp * q2.get_unchecked(base + w); }
+                }
+                for w in 0..W { *y.get_unchecked_mut(i * k + m0 + w) = acc[w]; }
+            }
+        }
+    }
+
+    pub fn nnz(&self) -> usize { self.col_idx.len() }
 }
 
 #[cfg(test)]
@@ -71,5 +176,47 @@ mod tests {
         let wd = 2.0 / dt * (w * dt / 2.0).atan();
         let expected = (wd * n as f64 * dt).cos();
         assert!((u[0] - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn right_hand_side_of_k_runs_is_each_runs_own() {
+        // Against dense M q1 + C q2 typed per run (independent of the row-wise gather), and
+        // bitwise the same for a run whatever k is.
+        let n = 5;
+        let mut tm = Vec::new();
+        let mut tc = Vec::new();
+        for i in 0..n {
+            tm.push((i, i, 2.0 + i as f64));
+            tc.push((i, i, 0.3));
+            if i + 1 < n { tm.push((i, i + 1, 0.5)); tm.push((i + 1, i, 0.5)); }
+            if i + 2 < n { tc.push((i, i + 2, -0.1)); tc.push((i + 2, i, -0.1)); }
+        }
+        let (m, c) = (Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tc));
+        let nm = Newmark::new(0.01, 0.25, 0.5);
+        let mut op = NewmarkRhs::new(&m, &c);
+        let state = |run: usize, i: usize| -> (f64, f64, f64) { let x = (run * n + i) as f64; (x.sin(), x.cos(), 0.1 * x) };
+        let mut single = Vec::new();
+        for run in 0..11 {
+            let (u, v, a): (Vec<f64>, Vec<f64>, Vec<f64>) = (0..n).map(|i| state(run, i)).fold((vec![], vec![], vec![]), |mut s, x| { s.0.push(x.0); s.1.push(x.1); s.2.push(x.2); s });
+            let mut y = vec![0.0; n];
+            op.compute(&nm, &u, &v, &a, 1, &mut y);
+            for i in 0..n {
+                let mut r = 0.0;
+                for j in 0..n {
+                    let mij = tm.iter().filter(|t| t.0 == i && t.1 == j).map(|t| t.2).sum::<f64>();
+                    let cij = tc.iter().filter(|t| t.0 == i && t.1 == j).map(|t| t.2).sum::<f64>();
+                    r += mij * (nm.a0 * u[j] + nm.a2 * v[j] + nm.a3 * a[j]) + cij * (nm.a1 * u[j] + nm.a4 * v[j] + nm.a5 * a[j]);
+                }
+                assert!((y[i] - r).abs() < 1e-12 * r.abs().max(1.0));
+            }
+            single.push(y);
+        }
+        for k in [2usize, 3, 11] {
+            let (mut u, mut v, mut a) = (vec![0.0; n * k], vec![0.0; n * k], vec![0.0; n * k]);
+            for run in 0..k { for i in 0..n { let s = state(run, i); u[i * k + run] = s.0; v[i * k + run] = s.1; a[i * k + run] = s.2; } }
+            let mut y = vec![0.0; n * k];
+            op.compute(&nm, &u, &v, &a, k, &mut y);
+            for run in 0..k { for i in 0..n { assert_eq!(y[i * k + run].to_bits(), single[run][i].to_bits()); } }
+        }
     }
 }

@@ -25,16 +25,13 @@ fn mat<'py>(py: Python<'py>, v: Vec<f64>, rows: usize, cols: usize) -> PyResult<
     Ok(a.into_pyarray(py).into_any())
 }
 
-/// Run a simulation. `spec_json`: the resolved model (see rust/spec.rs). `progress`: optional
-/// callable(step, total) called about every 256 steps from the stepping thread.
-#[pyfunction]
-#[pyo3(signature = (spec_json, full_field=false, progress=None))]
-fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
-    // The first Python error raised while stepping (Ctrl-C from check_signals, or an exception
-    // in the progress callback) stops the run and is re-raised as itself.
+/// Run `job` with the GIL released, a progress callback that re-acquires it briefly (Ctrl-C
+/// and the user's callable), and panics caught. The first Python error raised while stepping
+/// stops the run and is returned as itself.
+fn detached<T: Send>(py: Python<'_>, progress: Option<Py<PyAny>>, job: impl FnOnce(crate::stepper::Progress) -> T + Send) -> Result<T, PyErr> {
     let mut py_err: Option<PyErr> = None;
     let err_slot = &mut py_err;
-    let result: Result<crate::Result<RunOutput>, _> = py.detach(move || {
+    let result = py.detach(move || {
         catch_unwind(AssertUnwindSafe(|| {
             let mut cb = |step: usize, total: usize| -> bool {
                 Python::attach(|py| {
@@ -45,17 +42,44 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
                     true
                 })
             };
-            crate::simulate_json(&spec_json, full_field, &mut cb)
+            job(&mut cb)
         }))
     });
-    let out = match result {
-        Ok(Ok(out)) => out,
-        Ok(Err(e)) => return Err(py_err.take().unwrap_or_else(|| to_py_err(e))),
+    match result {
+        Ok(v) => match py_err.take() { Some(e) => Err(e), None => Ok(v) },
         Err(panic) => {
             let msg = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_else(|| "unknown".into());
-            return Err(PyRuntimeError::new_err(format!("internal error in the ttbi core (please report): {msg}")));
+            Err(PyRuntimeError::new_err(format!("internal error in the ttbi core (please report): {msg}")))
         }
-    };
+    }
+}
+
+/// Run a simulation. `spec_json`: the resolved model (see rust/spec.rs). `progress`: optional
+/// callable(step, total) called about every 256 steps from the stepping thread.
+#[pyfunction]
+#[pyo3(signature = (spec_json, full_field=false, progress=None))]
+fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    let out = detached(py, progress, move |cb| crate::simulate_json(&spec_json, full_field, cb))?.map_err(to_py_err)?;
+    output_dict(py, out, full_field)
+}
+
+/// Run many simulations, in lockstep ensembles where their effective infrastructure matrices
+/// are identical (rust/ensemble.rs); returns one dict per spec, in order, each as `simulate`'s.
+/// `progress(steps done, total)` counts the steps of all runs. An error names the spec index
+/// ("case i: ...").
+#[pyfunction]
+#[pyo3(signature = (spec_jsons, full_field=false, progress=None))]
+fn simulate_many<'py>(py: Python<'py>, spec_jsons: Vec<String>, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let outs = detached(py, progress, move |cb| crate::simulate_many_json(&spec_jsons, full_field, cb))?;
+    let outs = outs.map_err(|(i, e)| match e {
+        TtbiError::Interrupted(m) => to_py_err(TtbiError::Interrupted(m)),
+        TtbiError::InvalidInput(m) => to_py_err(TtbiError::InvalidInput(format!("case {i}: {m}"))),
+        other => PyRuntimeError::new_err(format!("case {i}: {other}")),
+    })?;
+    outs.into_iter().map(|o| output_dict(py, o, full_field)).collect()
+}
+
+fn output_dict<'py>(py: Python<'py>, out: RunOutput, full_field: bool) -> PyResult<Bound<'py, PyDict>> {
     let r = out.records;
     let n = r.n_rec;
     let nw = out.wheel_offsets.len();
@@ -80,6 +104,8 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
     d.set_item("body_dofs", out.body_dofs)?;
     d.set_item("wheel_offsets", PyArray1::from_vec(py, out.wheel_offsets))?;
     d.set_item("static_contact_force", PyArray1::from_vec(py, out.static_contact_force))?;
+    d.set_item("loss_of_contact_steps", PyArray1::from_vec(py, out.loss_of_contact_steps.into_iter().map(|x| x as i64).collect::<Vec<i64>>()))?;
+    d.set_item("loss_of_contact_time_s", out.loss_of_contact_time_s)?;
     if full_field {
         let nd = out.info.n_dof;
         d.set_item("full_displacement", mat(py, r.full_u, n, nd)?)?;
@@ -96,6 +122,7 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
     info.set_item("newton_iterations_max", i.newton_iterations_max)?;
     info.set_item("setup_s", i.setup_s)?;
     info.set_item("stepping_s", i.stepping_s)?;
+    info.set_item("ensemble_size", i.ensemble_size)?;
     d.set_item("info", info)?;
     Ok(d)
 }
@@ -144,6 +171,7 @@ fn timing_references(py: Python<'_>, spec_json: String, solve_reps: usize, rebui
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(timing_references, m)?)?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,4 +1,7 @@
-//! Recorders: only the requested outputs are stored, every `record_every` steps.
+//! Recorders: only the requested outputs are stored, every `record_every` steps. Buffers are
+//! reserved up front with `try_reserve`, so a run too long for the memory is an error before
+//! it starts, never an abort.
+use crate::error::{Result, TtbiError};
 use crate::layout::Functional;
 
 pub struct Section {
@@ -39,9 +42,27 @@ pub fn apply(fun: &Functional, x: &[f64]) -> f64 {
     fun.iter().map(|&(d, c)| c * x[d]).sum()
 }
 
+/// One run's infrastructure state inside the interleaved states of an ensemble: DOF i of this
+/// run is at i·k + m (k = 1, m = 0 for a run alone).
+#[derive(Clone, Copy)]
+pub struct StateView<'a> {
+    pub u: &'a [f64],
+    pub v: &'a [f64],
+    pub a: &'a [f64],
+    pub k: usize,
+    pub m: usize,
+}
+
+impl StateView<'_> {
+    #[inline]
+    pub fn apply(&self, fun: &[(usize, f64)], x: &[f64]) -> f64 {
+        fun.iter().map(|&(d, c)| c * x[d * self.k + self.m]).sum()
+    }
+}
+
 impl Records {
     #[allow(clippy::too_many_arguments)]
-    pub fn record(&mut self, t: f64, sections: &[Section], u: &[f64], v: &[f64], a: &[f64], f: &[f64], rail: &[f64], irr: &[f64], wx: &[f64], z: &[f64], zv: &[f64], za: &[f64], full: bool) {
+    pub fn record(&mut self, t: f64, sections: &[Section], st: StateView, f: &[f64], rail: &[f64], irr: &[f64], wx: &[f64], z: &[f64], zv: &[f64], za: &[f64], full: bool) {
         self.n_rec += 1;
         self.t.push(t);
         self.contact_force.extend_from_slice(f);
@@ -49,25 +70,34 @@ impl Records {
         self.irregularity.extend_from_slice(irr);
         self.wheel_x.extend_from_slice(wx);
         for s in sections {
-            self.section_disp.push(apply(&s.disp, u));
-            self.section_vel.push(apply(&s.disp, v));
-            self.section_acc.push(apply(&s.disp, a));
-            self.section_moment.push(apply(&s.moment, u));
-            self.section_shear.push(apply(&s.shear, u));
+            self.section_disp.push(st.apply(&s.disp, st.u));
+            self.section_vel.push(st.apply(&s.disp, st.v));
+            self.section_acc.push(st.apply(&s.disp, st.a));
+            self.section_moment.push(st.apply(&s.moment, st.u));
+            self.section_shear.push(st.apply(&s.shear, st.u));
         }
         self.z.extend_from_slice(z);
         self.z_vel.extend_from_slice(zv);
         self.z_acc.extend_from_slice(za);
         if full {
-            self.full_u.extend_from_slice(u);
-            self.full_v.extend_from_slice(v);
+            self.full_u.extend(st.u.iter().skip(st.m).step_by(st.k));
+            self.full_v.extend(st.v.iter().skip(st.m).step_by(st.k));
         }
     }
-    pub fn reserve(&mut self, n_rec: usize, n_w: usize, n_s: usize, n_z: usize, n_full: usize) {
-        self.t.reserve(n_rec);
-        for v in [&mut self.contact_force, &mut self.rail_displacement, &mut self.irregularity, &mut self.wheel_x] { v.reserve(n_rec * n_w); }
-        for v in [&mut self.section_disp, &mut self.section_vel, &mut self.section_acc, &mut self.section_moment, &mut self.section_shear] { v.reserve(n_rec * n_s); }
-        for v in [&mut self.z, &mut self.z_vel, &mut self.z_acc] { v.reserve(n_rec * n_z); }
-        for v in [&mut self.full_u, &mut self.full_v] { v.reserve(n_rec * n_full); }
+    /// Reserve every buffer for `n_rec` records (so recording never reallocates); an
+    /// allocation failure or a size overflow is an error naming the size asked for.
+    pub fn reserve(&mut self, n_rec: usize, n_w: usize, n_s: usize, n_z: usize, n_full: usize) -> Result<()> {
+        let per_rec = 1 + 4 * n_w + 5 * n_s + 3 * n_z + 2 * n_full;
+        let too_big = || TtbiError::InvalidInput(format!(
+            "the recorded histories need {n_rec} records × {per_rec} values ({:.3e} bytes), more than can be allocated: \
+             raise solver.record_every, shorten the run or turn off output.full_field", n_rec as f64 * per_rec as f64 * 8.0));
+        let sized = |len: usize| n_rec.checked_mul(len).ok_or_else(too_big);
+        let (nw, ns, nz, nf) = (sized(n_w)?, sized(n_s)?, sized(n_z)?, sized(n_full)?);
+        self.t.try_reserve_exact(n_rec).map_err(|_| too_big())?;
+        for v in [&mut self.contact_force, &mut self.rail_displacement, &mut self.irregularity, &mut self.wheel_x] { v.try_reserve_exact(nw).map_err(|_| too_big())?; }
+        for v in [&mut self.section_disp, &mut self.section_vel, &mut self.section_acc, &mut self.section_moment, &mut self.section_shear] { v.try_reserve_exact(ns).map_err(|_| too_big())?; }
+        for v in [&mut self.z, &mut self.z_vel, &mut self.z_acc] { v.try_reserve_exact(nz).map_err(|_| too_big())?; }
+        for v in [&mut self.full_u, &mut self.full_v] { v.try_reserve_exact(nf).map_err(|_| too_big())?; }
+        Ok(())
     }
 }

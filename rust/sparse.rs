@@ -2,9 +2,15 @@
 //! sparse banded matrices faer's supernodal mode was 4× slower per solve; a hand-written
 //! substitution over faer's factor ran half the instructions but no faster: the solve is
 //! latency-bound — BENCHMARKS.md). The workspace is preallocated: solves allocate nothing.
+//!
+//! `solve_many_in_place` solves k right-hand sides stored interleaved (row-major n × k, entry
+//! (i, m) at i·k + m) in one walk over the factor: the k values of a row are contiguous, so the
+//! pattern's dependent loads are paid once for all k (the ensemble stepper's solve). Each
+//! column sees exactly the operations of faer's one-column substitution in the same order, so
+//! its result is bit-identical to `solve_in_place` (tested below).
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut, Par, Side};
@@ -16,6 +22,15 @@ pub struct Cholesky {
     values: Vec<f64>,
     buffer: MemBuffer,
     n: usize,
+    /// The simplicial factor L by columns (diagonal first in each column) and the fill-reducing
+    /// permutation, for the multi-RHS substitution.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    /// n × k work space of the multi-RHS solve (grown on demand).
+    work: Vec<f64>,
+    acc: Vec<f64>,
 }
 
 impl Cholesky {
@@ -36,7 +51,60 @@ impl Cholesky {
             .factorize_numeric_llt(&mut values, a.as_ref(), Side::Lower, LltRegularization::default(), par, MemStack::new(&mut fbuf), Default::default())
             .map_err(|_| TtbiError::Factorization(format!("{what} is not positive definite: check that every deck is supported and every stiffness is positive")))?;
         let buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
-        Ok(Cholesky { symbolic, values, buffer, n })
+        let (col_ptr, row_idx) = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => (s.col_ptr().to_vec(), s.row_idx().to_vec()),
+            SymbolicCholeskyRaw::Supernodal(_) => return Err(TtbiError::Factorization(format!("{what}: expected a simplicial factor"))),
+        };
+        let (fwd, inv) = match symbolic.perm() {
+            Some(p) => (p.arrays().0.to_vec(), p.arrays().1.to_vec()),
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // The substitution below relies on: the diagonal first in each column, every other row
+        // index below it and < n.
+        let ok = col_ptr.len() == n + 1 && col_ptr[n] == values.len() && (0..n).all(|j| {
+            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
+            a < b && row_idx[a] == j && row_idx[a + 1..b].iter().all(|&i| i > j && i < n)
+        });
+        if !ok { return Err(TtbiError::Factorization(format!("{what}: unexpected factor layout"))); }
+        Ok(Cholesky { symbolic, values, buffer, n, col_ptr, row_idx, fwd, inv, work: Vec::new(), acc: Vec::new() })
+    }
+
+    /// X ← A⁻¹ X for k right-hand sides interleaved in `x` (entry (i, m) at i·k + m).
+    /// Per column: the operations of faer's simplicial LLᵀ solve, in its order.
+    pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) {
+        let n = self.n;
+        assert_eq!(x.len(), n * k, "right-hand sides: n × k");
+        if k == 0 { return; }
+        self.work.resize(n * k, 0.0);
+        self.acc.resize(k, 0.0);
+        let (w, acc) = (&mut self.work[..n * k], &mut self.acc[..k]);
+        for (i, &f) in self.fwd.iter().enumerate() { w[i * k..(i + 1) * k].copy_from_slice(&x[f * k..(f + 1) * k]); }
+        let (cp, ri, lv) = (&self.col_ptr, &self.row_idx, &self.values);
+        // L y = b: column j scales row j, then updates the rows below it.
+        for j in 0..n {
+            let (p0, p1) = (cp[j], cp[j + 1]);
+            let d = lv[p0].recip();
+            let (head, tail) = w.split_at_mut((j + 1) * k);
+            let xj = &mut head[j * k..];
+            for v in xj.iter_mut() { *v = *v * d; }
+            for p in p0 + 1..p1 {
+                let (i, l) = (ri[p] - j - 1, lv[p]);
+                for (a, b) in tail[i * k..(i + 1) * k].iter_mut().zip(xj.iter()) { *a -= l * *b; }
+            }
+        }
+        // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
+        for j in (0..n).rev() {
+            let (p0, p1) = (cp[j], cp[j + 1]);
+            acc.iter_mut().for_each(|a| *a = 0.0);
+            let (head, tail) = w.split_at_mut((j + 1) * k);
+            for p in (p0 + 1..p1).rev() {
+                let (i, l) = (ri[p] - j - 1, lv[p]);
+                for (a, b) in acc.iter_mut().zip(&tail[i * k..(i + 1) * k]) { *a += l * *b; }
+            }
+            let d = lv[p0].recip();
+            for (v, a) in head[j * k..].iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+        }
+        for (i, &f) in self.inv.iter().enumerate() { x[i * k..(i + 1) * k].copy_from_slice(&w[f * k..(f + 1) * k]); }
     }
 
     /// x ← A⁻¹ x
@@ -74,7 +142,53 @@ mod tests {
             if i + 1 < n { r -= x[i + 1]; }
             assert!((r - b[i]).abs() < 1e-12);
         }
+        // The interleaved multi-RHS solve gives every column bit for bit what faer's one-column
+        // solve gives (same operations, same order), for any k.
+        for k in [1usize, 2, 3, 5, 8, 17] {
+            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 7 + m * 3) as f64).cos() * (m + 1) as f64).collect()).collect();
+            let mut xs = vec![0.0; n * k];
+            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
+            ch.solve_many_in_place(&mut xs, k);
+            for m in 0..k {
+                let mut c = cols[m].clone();
+                ch.solve_in_place(&mut c);
+                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+            }
+        }
         let bad = vec![(0, 0, -1.0)];
         assert!(Cholesky::factor(1, &bad, "bad").is_err());
+    }
+}
+
+#[cfg(test)]
+mod multi_rhs_tests {
+    use super::*;
+
+    #[test]
+    fn multi_rhs_solve_is_bitwise_the_one_column_solve_on_a_filled_factor() {
+        // A scrambled 12 × 12 grid Laplacian (+0.1 I): AMD permutes it and the factor fills in,
+        // so permutation, several entries per column and both sweeps are exercised.
+        let (g, n) = (12usize, 144usize);
+        let id = |r: usize, c: usize| (r * g + c) * 37 % n; // 37 is coprime to 144: a permutation
+        let mut t = Vec::new();
+        for r in 0..g { for c in 0..g {
+            let i = id(r, c);
+            t.push((i, i, 4.1));
+            if r + 1 < g { let j = id(r + 1, c); t.push((i, j, -1.0)); t.push((j, i, -1.0)); }
+            if c + 1 < g { let j = id(r, c + 1); t.push((i, j, -1.0)); t.push((j, i, -1.0)); }
+        } }
+        let mut ch = Cholesky::factor(n, &t, "grid").unwrap();
+        assert!(ch.factor_nnz() > 2 * n, "fill-in expected");
+        for k in [1usize, 4, 7, 16] {
+            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 13 + m * 5) as f64 * 0.37).sin()).collect()).collect();
+            let mut xs = vec![0.0; n * k];
+            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
+            ch.solve_many_in_place(&mut xs, k);
+            for m in 0..k {
+                let mut c = cols[m].clone();
+                ch.solve_in_place(&mut c);
+                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+            }
+        }
     }
 }

@@ -5,18 +5,27 @@
 //! contact Newton on f with G = Bᵀ K̂_I⁻¹ B + Eᵀ K̂_V⁻¹ E, then u = u* − K̂_I⁻¹ B f and
 //! z = z* + K̂_V⁻¹ E f. K̂_I⁻¹ B comes from a cache of factor columns at the rail DOFs near the
 //! wheels: each computed once when the first wheel reaches it, dropped after the last leaves.
+//!
+//! Runs on the same effective infrastructure matrix K̂_I (same layout, matrices and Newmark
+//! constants) advance in lockstep as one ensemble: `Shared` owns what they share (the factor,
+//! the Newmark right-hand-side operator, the column cache), each `Stepper` owns one run (its
+//! vehicles, wheels, contact Newton, recorder, end step). Their infrastructure states are
+//! interleaved (DOF i of member m at i·k + m), so each step does one right-hand-side gather
+//! and one k-column solve for all. A run alone is the one-member ensemble: there is one step.
+//! Every member's arithmetic is independent of k and of the other members (the kernels are
+//! per-column exact, the contact correction is applied column by column in DOF order), so a
+//! member's result is bit-identical to the same run alone.
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::MassDamping;
 use crate::contact::ContactNewton;
 use crate::error::{Result, TtbiError};
 use crate::model::Model;
-use crate::newmark::Newmark;
-use crate::recorder::{Records, Section};
+use crate::newmark::{Newmark, NewmarkRhs};
+use crate::recorder::{Records, Section, StateView};
 use crate::sparse::Cholesky;
 use crate::spec::InitialState;
 use crate::statics;
@@ -98,6 +107,8 @@ pub struct RunInfo {
     pub newton_iterations_max: usize,
     pub setup_s: f64,
     pub stepping_s: f64,
+    /// Members of the lockstep ensemble this run stepped in (1 = alone).
+    pub ensemble_size: usize,
 }
 
 pub struct RunOutput {
@@ -108,159 +119,231 @@ pub struct RunOutput {
     pub body_dofs: Vec<usize>,
     pub wheel_offsets: Vec<f64>,
     pub static_contact_force: Vec<f64>,
+    /// Steps (of 1..=n_steps, every step, not only recorded ones) on which each wheel carried
+    /// no contact force (F <= 0); 0 for moving-force axles.
+    pub loss_of_contact_steps: Vec<usize>,
+    /// Time (s) during which at least one wheel had no contact: steps with any loss × dt.
+    pub loss_of_contact_time_s: f64,
 }
 
 /// Progress callback: (steps done, total) → false to stop the run.
 pub type Progress<'a> = &'a mut dyn FnMut(usize, usize) -> bool;
 
-pub fn run(model: &Model, full_field: bool, progress: Progress) -> Result<RunOutput> {
-    let t_setup = Instant::now();
-    let spec = &model.spec;
-    let n = model.n_dof();
-    let nm = Newmark::new(spec.solver.dt_s, spec.solver.newmark_beta, spec.solver.newmark_gamma);
+/// Newmark constants of a model's solver settings.
+pub fn newmark_of(model: &Model) -> Newmark {
+    let s = &model.spec.solver;
+    Newmark::new(s.dt_s, s.newmark_beta, s.newmark_gamma)
+}
+
+/// Triplets of K̂_I = K + a0 M + a1 C.
+pub fn effective_triplets(model: &Model, nm: &Newmark) -> Vec<(usize, usize, f64)> {
     let inf = &model.infra;
-    // K̂_I = K + a0 M + a1 C, factored once.
     let mut kh: Vec<(usize, usize, f64)> = inf.k.triplets();
     kh.extend(inf.m.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a0 * v)));
     kh.extend(inf.c.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a1 * v)));
-    let mut fact = Cholesky::factor(n, &kh, "effective infrastructure matrix K + a0 M + a1 C")?;
-    // K̂_V⁻¹ per vehicle (dense, small).
-    let mut khv_inv: Vec<DMatrix<f64>> = Vec::new();
-    for (v, vm) in model.vehicles.iter().enumerate() {
-        let kh = &vm.k + &vm.m * nm.a0 + &vm.c * nm.a1;
-        if vm.n_dof() == 0 { khv_inv.push(DMatrix::zeros(0, 0)); continue; }
-        let inv = kh.try_inverse().ok_or_else(|| TtbiError::Factorization(format!("effective matrix of vehicle {v} is singular")))?;
-        khv_inv.push(inv);
-    }
+    kh
+}
 
-    // Sections.
-    let mut sections = Vec::new();
-    for &x in &spec.output.sections_m {
-        let (disp, moment, shear) = model.layout.deck_section(x).ok_or_else(|| TtbiError::InvalidInput(format!("output.sections_m: x = {x} m is not on a deck (0..{} m)", spec.total_deck_length())))?;
-        sections.push(Section { x, disp, moment, shear });
-    }
+/// What the members of an ensemble share: K̂_I factored once, M and C for the Newmark
+/// right-hand side, and the unit-load column cache (a column is computed once for every
+/// member that needs it, dropped when the last wheel of the last member has passed it).
+pub struct Shared {
+    nm: Newmark,
+    fact: Cholesky,
+    rhs_op: NewmarkRhs,
+    cache: ColumnCache,
+    dof_x: Vec<f64>,
+    h_max: f64,
+    n: usize,
+    setup_s: f64,
+}
 
-    // Initial state: static equilibrium at the start position (DESIGN §2), optionally with the
-    // velocities of that equilibrium as it moves with the train.
-    let mut statics = statics::Statics::new(model)?;
-    let st = statics.solve_at(model, 0.0)?;
-    let mut u = st.u.clone();
-    let mut v = vec![0.0; n];
-    let mut a = vec![0.0; n];
-    let nz = model.n_z;
-    let mut z = st.z.clone();
-    let mut zv = vec![0.0; nz];
-    let mut za = vec![0.0; nz];
-    if spec.solver.initial_state == InitialState::QuasiStatic {
-        let h = 0.5 * nm.dt;
-        let sp = statics.solve_at(model, h)?;
-        let sm = statics.solve_at(model, -h)?;
-        for i in 0..n { v[i] = (sp.u[i] - sm.u[i]) / (2.0 * h); }
-        for i in 0..nz { zv[i] = (sp.z[i] - sm.z[i]) / (2.0 * h); }
-        // Accelerations consistent with the equations of motion at t = 0 (K u0 = F0 holds):
-        // M a0 = −C v0. An inconsistent a0 would persist as a period-2 oscillation under
-        // average-acceleration Newmark.
-        let mut m_fact = Cholesky::factor(n, &inf.m.triplets(), "infrastructure mass matrix M")?;
-        inf.c.mul_add(-1.0, &v, &mut a);
-        m_fact.solve_in_place(&mut a);
-        for (iv, vm) in model.vehicles.iter().enumerate() {
-            let s0 = model.z_start[iv];
-            for i in 0..vm.n_dof() {
-                let mii = vm.m[(i, i)];
-                if mii > 0.0 {
-                    let cv: f64 = (0..vm.n_dof()).map(|j| vm.c[(i, j)] * zv[s0 + j]).sum();
-                    za[s0 + i] = -cv / mii; // vehicle mass matrices are diagonal
+impl Shared {
+    pub fn new(model: &Model) -> Result<Shared> {
+        let t0 = Instant::now();
+        let nm = newmark_of(model);
+        let n = model.n_dof();
+        let fact = Cholesky::factor(n, &effective_triplets(model, &nm), "effective infrastructure matrix K + a0 M + a1 C")?;
+        let h_max = model.layout.surface.iter().map(|e| e.length).fold(0.0, f64::max);
+        Ok(Shared {
+            nm, fact, rhs_op: NewmarkRhs::new(&model.infra.m, &model.infra.c),
+            cache: ColumnCache::new(&model.layout.dof_x, model.spec.solver.response_drop_tolerance),
+            dof_x: model.layout.dof_x.clone(), h_max, n, setup_s: t0.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// One run: its vehicles and their state, its wheels, contact Newton, recorder and end step.
+/// Its infrastructure state lives in the ensemble's interleaved arrays (slot m of k).
+pub struct Stepper<'a> {
+    model: &'a Model,
+    nm: Newmark,
+    full_field: bool,
+    khv_inv: Vec<DMatrix<f64>>,
+    sections: Vec<Section>,
+    z: Vec<f64>,
+    zv: Vec<f64>,
+    za: Vec<f64>,
+    z_new: Vec<f64>,
+    rv: Vec<f64>,
+    q1z: DVector<f64>,
+    q2z: DVector<f64>,
+    fg: DVector<f64>,
+    /// Contact forces of the interacting wheels, and of every wheel (recorded).
+    f: Vec<f64>,
+    f_all: Vec<f64>,
+    newton: ContactNewton,
+    newton_tol: f64,
+    g: DMatrix<f64>,
+    d_star: Vec<f64>,
+    funcs: Vec<[(usize, f64); 4]>,
+    nfun: Vec<usize>,
+    hints: Vec<usize>,
+    rail: Vec<f64>,
+    irr: Vec<f64>,
+    wx: Vec<f64>,
+    rec: Records,
+    it_total: usize,
+    it_max: usize,
+    loss_steps: Vec<usize>,
+    loss_any_steps: usize,
+    static_f: Vec<f64>,
+    setup_s: f64,
+    n_steps: usize,
+}
+
+/// The infrastructure state of a run at t = 0: (u, v, a).
+type InfraState = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+impl<'a> Stepper<'a> {
+    /// Set up a run: vehicle matrices, sections, recorder, and the initial state (static
+    /// equilibrium at the start position, optionally moving with the train), recorded at t = 0.
+    pub fn new(model: &'a Model, full_field: bool) -> Result<(Stepper<'a>, InfraState)> {
+        let t_setup = Instant::now();
+        let spec = &model.spec;
+        let n = model.n_dof();
+        let nm = newmark_of(model);
+        let inf = &model.infra;
+        // K̂_V⁻¹ per vehicle (dense, small).
+        let mut khv_inv: Vec<DMatrix<f64>> = Vec::new();
+        for (v, vm) in model.vehicles.iter().enumerate() {
+            let kh = &vm.k + &vm.m * nm.a0 + &vm.c * nm.a1;
+            if vm.n_dof() == 0 { khv_inv.push(DMatrix::zeros(0, 0)); continue; }
+            let inv = kh.try_inverse().ok_or_else(|| TtbiError::Factorization(format!("effective matrix of vehicle {v} is singular")))?;
+            khv_inv.push(inv);
+        }
+        let mut sections = Vec::new();
+        for &x in &spec.output.sections_m {
+            let (disp, moment, shear) = model.layout.deck_section(x).ok_or_else(|| TtbiError::InvalidInput(format!("output.sections_m: x = {x} m is not on a deck (0..{} m)", spec.total_deck_length())))?;
+            sections.push(Section { x, disp, moment, shear });
+        }
+
+        // Initial state: static equilibrium at the start position (DESIGN §2), optionally with the
+        // velocities of that equilibrium as it moves with the train.
+        let mut statics = statics::Statics::new(model)?;
+        let st = statics.solve_at(model, 0.0)?;
+        let u = st.u.clone();
+        let mut v = vec![0.0; n];
+        let mut a = vec![0.0; n];
+        let nz = model.n_z;
+        let z = st.z.clone();
+        let mut zv = vec![0.0; nz];
+        let mut za = vec![0.0; nz];
+        if spec.solver.initial_state == InitialState::QuasiStatic {
+            let h = 0.5 * nm.dt;
+            let sp = statics.solve_at(model, h)?;
+            let sm = statics.solve_at(model, -h)?;
+            for i in 0..n { v[i] = (sp.u[i] - sm.u[i]) / (2.0 * h); }
+            for i in 0..nz { zv[i] = (sp.z[i] - sm.z[i]) / (2.0 * h); }
+            // Accelerations consistent with the equations of motion at t = 0 (K u0 = F0 holds):
+            // M a0 = −C v0. An inconsistent a0 would persist as a period-2 oscillation under
+            // average-acceleration Newmark.
+            let mut m_fact = Cholesky::factor(n, &inf.m.triplets(), "infrastructure mass matrix M")?;
+            inf.c.mul_add(-1.0, &v, &mut a);
+            m_fact.solve_in_place(&mut a);
+            for (iv, vm) in model.vehicles.iter().enumerate() {
+                let s0 = model.z_start[iv];
+                for i in 0..vm.n_dof() {
+                    let mii = vm.m[(i, i)];
+                    if mii > 0.0 {
+                        let cv: f64 = (0..vm.n_dof()).map(|j| vm.c[(i, j)] * zv[s0 + j]).sum();
+                        za[s0 + i] = -cv / mii; // vehicle mass matrices are diagonal
+                    }
                 }
             }
         }
+        let nw = model.wheels.len();
+        let cw = &model.contact_wheels;
+        let nc = cw.len();
+        let fg = model.vehicle_gravity();
+        let force_scale = fg.iter().map(|x| x.abs()).sum::<f64>().max(st.f.iter().map(|x| x.abs()).sum::<f64>()).max(1.0);
+        let n_steps = model.n_steps;
+        let mut rec = Records::default();
+        rec.reserve(n_steps / spec.solver.record_every + 1, nw, sections.len(), nz, if full_field { n } else { 0 })?;
+        let mut s = Stepper {
+            model, nm, full_field, khv_inv, sections, z, zv, za, z_new: vec![0.0; nz], rv: vec![0.0; nz],
+            q1z: DVector::zeros(nz), q2z: DVector::zeros(nz), fg,
+            f: cw.iter().map(|&w| st.f[w]).collect(), f_all: st.f.clone(),
+            newton: ContactNewton::new(nc), newton_tol: spec.solver.newton_tolerance * force_scale,
+            g: DMatrix::zeros(nc, nc), d_star: vec![0.0; nc],
+            funcs: vec![[(0usize, 0.0f64); 4]; nw], nfun: vec![0; nw], hints: vec![0; nw],
+            rail: vec![0.0; nw], irr: vec![0.0; nw], wx: vec![0.0; nw], rec,
+            it_total: 0, it_max: 0, loss_steps: vec![0; nw], loss_any_steps: 0, static_f: st.f, setup_s: 0.0, n_steps,
+        };
+        s.locate(0.0);
+        s.record(0.0, StateView { u: &u, v: &v, a: &a, k: 1, m: 0 });
+        s.setup_s = t_setup.elapsed().as_secs_f64();
+        Ok((s, (u, v, a)))
     }
-    let nw = model.wheels.len();
-    let cw = &model.contact_wheels;
-    let nc = cw.len();
-    let mut f_all = st.f.clone();
-    let mut f: Vec<f64> = cw.iter().map(|&w| st.f[w]).collect();
 
-    let mut cache = ColumnCache::new(&model.layout.dof_x, spec.solver.response_drop_tolerance);
-    let mut newton = ContactNewton::new(nc);
-    let mut g = DMatrix::<f64>::zeros(nc, nc);
-    let mut d_star = vec![0.0; nc];
-    let mut md = MassDamping::new(&inf.m, &inf.c);
-    let mut rhs = vec![0.0; n];
-    let mut q1z = DVector::<f64>::zeros(nz);
-    let mut q2z = DVector::<f64>::zeros(nz);
-    let mut z_new = vec![0.0; nz];
-    let mut rv = vec![0.0; nz];
-    let fg = model.vehicle_gravity();
-    let mut funcs = vec![[(0usize, 0.0f64); 4]; nw];
-    let mut nfun = vec![0usize; nw];
-    let mut hints = vec![0usize; nw];
-    let mut rail = vec![0.0; nw];
-    let mut irr = vec![0.0; nw];
-    let mut wx = vec![0.0; nw];
-    let h_max = model.layout.surface.iter().map(|e| e.length).fold(0.0, f64::max);
-    let force_scale = fg.iter().map(|x| x.abs()).sum::<f64>().max(f_all.iter().map(|x| x.abs()).sum::<f64>()).max(1.0);
-    let newton_tol = spec.solver.newton_tolerance * force_scale;
+    /// Surface functionals of every wheel at time t.
+    fn locate(&mut self, t: f64) {
+        let model = self.model;
+        for w in 0..model.wheels.len() { self.nfun[w] = model.layout.surface_functional(model.wheel_x(w, t), &mut self.funcs[w]); }
+    }
 
-    let n_steps = model.n_steps;
-    let every = spec.solver.record_every;
-    let mut rec = Records::default();
-    let n_rec = n_steps / every + 1;
-    rec.reserve(n_rec, nw, sections.len(), nz, if full_field { n } else { 0 });
-
-    let observe = |t: f64, funcs: &[[(usize, f64); 4]], nfun: &[usize], hints: &mut [usize], u: &[f64], rail: &mut [f64], irr: &mut [f64], wx: &mut [f64]| {
-        for w in 0..nw {
-            let x = model.wheel_x(w, t);
-            wx[w] = x;
-            irr[w] = model.profile.at(x, &mut hints[w]);
-            rail[w] = funcs[w][..nfun[w]].iter().map(|&(d, c)| c * u[d]).sum();
-        }
-    };
-    for w in 0..nw { nfun[w] = model.layout.surface_functional(model.wheel_x(w, 0.0), &mut funcs[w]); }
-    observe(0.0, &funcs, &nfun, &mut hints, &u, &mut rail, &mut irr, &mut wx);
-    rec.record(0.0, &sections, &u, &v, &a, &f_all, &rail, &irr, &wx, &z, &zv, &za, full_field);
-    let setup_s = t_setup.elapsed().as_secs_f64();
-
-    let t_loop = Instant::now();
-    let mut it_total = 0;
-    let mut it_max = 0;
-    for step in 1..=n_steps {
-        let t = step as f64 * nm.dt;
-        for w in 0..nw { nfun[w] = model.layout.surface_functional(model.wheel_x(w, t), &mut funcs[w]); }
-
-        // Infrastructure predictor with the prescribed axle loads: u* = K̂⁻¹ (M q1 + C q2 − B_p F_p).
-        md.newmark_rhs(&nm, &u, &v, &a, &mut rhs);
-        for (w, wh) in model.wheels.iter().enumerate() {
+    /// Start of a step: wheel positions, and the prescribed axle loads into this member's
+    /// right-hand side (column m of k).
+    fn load(&mut self, t: f64, rhs: &mut [f64], k: usize, m: usize) {
+        self.locate(t);
+        for (w, wh) in self.model.wheels.iter().enumerate() {
             if wh.contact.is_none() {
-                for &(d, c) in &funcs[w][..nfun[w]] { rhs[d] -= c * wh.load; }
+                for &(d, c) in &self.funcs[w][..self.nfun[w]] { rhs[d * k + m] -= c * wh.load; }
             }
         }
-        fact.solve_in_place(&mut rhs); // rhs now holds u*
+    }
 
+    /// After the solve (rhs holds every member's u*): the vehicle predictor, the flexibility G,
+    /// the predicted penetrations and the contact Newton for this member's forces.
+    fn contact(&mut self, t: f64, step: usize, cache: &mut ColumnCache, fact: &mut Cholesky, rhs: &[f64], k: usize, m: usize) -> Result<()> {
+        let model = self.model;
+        let spec = &model.spec;
         // Vehicle predictor z* = K̂_V⁻¹ (F_g + M q1 + C q2), vehicle by vehicle.
-        nm.predictors(&z, &zv, &za, q1z.as_mut_slice(), q2z.as_mut_slice());
+        self.nm.predictors(&self.z, &self.zv, &self.za, self.q1z.as_mut_slice(), self.q2z.as_mut_slice());
         for (iv, vm) in model.vehicles.iter().enumerate() {
             let s = model.z_start[iv];
-            let m = vm.n_dof();
-            for i in 0..m {
-                let mut acc = fg[s + i];
-                for j in 0..m { acc += vm.m[(i, j)] * q1z[s + j] + vm.c[(i, j)] * q2z[s + j]; }
-                rv[s + i] = acc;
+            let nv = vm.n_dof();
+            for i in 0..nv {
+                let mut acc = self.fg[s + i];
+                for j in 0..nv { acc += vm.m[(i, j)] * self.q1z[s + j] + vm.c[(i, j)] * self.q2z[s + j]; }
+                self.rv[s + i] = acc;
             }
-            let inv = &khv_inv[iv];
-            for i in 0..m {
+            let inv = &self.khv_inv[iv];
+            for i in 0..nv {
                 let mut acc = 0.0;
-                for j in 0..m { acc += inv[(i, j)] * rv[s + j]; }
-                z_new[s + i] = acc;
+                for j in 0..nv { acc += inv[(i, j)] * self.rv[s + j]; }
+                self.z_new[s + i] = acc;
             }
         }
-
         // Flexibility G and predicted penetrations δ*.
+        let cw = &model.contact_wheels;
+        let (funcs, nfun) = (&self.funcs, &self.nfun);
         for (ci, &w) in cw.iter().enumerate() {
-            for &(d, _) in &funcs[w][..nfun[w]] { cache.ensure(d, &mut fact); }
+            for &(d, _) in &funcs[w][..nfun[w]] { cache.ensure(d, fact); }
             let x = model.wheel_x(w, t);
-            let r = model.profile.at(x, &mut hints[w]);
-            let us: f64 = funcs[w][..nfun[w]].iter().map(|&(d, c)| c * rhs[d]).sum();
-            d_star[ci] = us + r - z_new[model.wheels[w].z_dof.unwrap()];
+            let r = model.profile.at(x, &mut self.hints[w]);
+            let us: f64 = funcs[w][..nfun[w]].iter().map(|&(d, c)| c * rhs[d * k + m]).sum();
+            self.d_star[ci] = us + r - self.z_new[model.wheels[w].z_dof.unwrap()];
         }
         for (ci, &wi) in cw.iter().enumerate() {
             let zi = model.wheels[wi].z_dof.unwrap();
@@ -274,78 +357,348 @@ pub fn run(model: &Model, full_field: bool, progress: Progress) -> Result<RunOut
                 if model.wheels[wi].vehicle == model.wheels[wj].vehicle {
                     let v = model.wheels[wi].vehicle;
                     let s = model.z_start[v];
-                    gij += khv_inv[v][(zi - s, zj - s)];
+                    gij += self.khv_inv[v][(zi - s, zj - s)];
                 }
-                g[(ci, cj)] = gij;
+                self.g[(ci, cj)] = gij;
             }
         }
-        let sol = newton.solve(&model.law, &g, &d_star, &mut f, newton_tol, spec.solver.newton_max_iterations);
-        if !sol.converged || f.iter().any(|x| !x.is_finite()) {
-            return Err(TtbiError::Divergence(format!(
-                "at t = {t:.6} s (step {step}), wheelset {}: contact Newton did not converge in {} iterations (a smaller dt_s or a smoother irregularity may help)",
-                cw[sol.worst], spec.solver.newton_max_iterations)));
+        let sol = self.newton.solve(&model.law, &self.g, &self.d_star, &mut self.f, self.newton_tol, spec.solver.newton_max_iterations);
+        let forces_finite = self.f.iter().all(|x| x.is_finite());
+        if !sol.converged || !forces_finite {
+            let w = cw.get(sol.worst).copied().unwrap_or(0);
+            let why = if sol.residual.is_nan() || !forces_finite {
+                let d = self.d_star.get(sol.worst).copied().unwrap_or(f64::NAN);
+                format!("non-finite contact residual (predicted penetration δ* = {d:e} m): the coupled state diverged before this step's contact solve \
+                         (likely causes: an irregularity, contact stiffness or load far outside the physical range, or a time step \
+                         too coarse for the contact dynamics)")
+            } else {
+                format!("contact Newton did not converge in {} iterations (residual {:.3e} N > tolerance {:.3e} N); likely causes: a time step too coarse \
+                         for the contact dynamics or an irregularity far outside the physical range (a smaller dt_s or a smoother irregularity may help)",
+                        spec.solver.newton_max_iterations, sol.residual, self.newton_tol)
+            };
+            return Err(TtbiError::Divergence(format!("at t = {t:.6} s (step {step}), wheelset {w}: {why}")));
         }
-        it_total += sol.iterations;
-        it_max = it_max.max(sol.iterations);
-
-        // Correct both subsystems with the contact forces.
+        self.it_total += sol.iterations;
+        self.it_max = self.it_max.max(sol.iterations);
+        // Loss of contact, counted on every step (not only recorded ones).
+        let mut any = false;
         for (ci, &w) in cw.iter().enumerate() {
-            let fc = f[ci];
-            f_all[w] = fc;
+            self.f_all[w] = self.f[ci];
+            if self.f[ci] <= 0.0 { self.loss_steps[w] += 1; any = true; }
+        }
+        if any { self.loss_any_steps += 1; }
+        Ok(())
+    }
+
+    /// Every (DOF, coefficient × force) of this member's contact correction u −= K̂⁻¹ B f.
+    fn for_each_correction(&self, mut out: impl FnMut(usize, f64)) {
+        for (ci, &w) in self.model.contact_wheels.iter().enumerate() {
+            let fc = self.f[ci];
             if fc == 0.0 { continue; }
-            for &(d, c) in &funcs[w][..nfun[w]] {
-                let col = cache.get(d);
-                let s = c * fc;
-                let window = &mut rhs[col.lo..col.lo + col.val.len()];
-                for (r, x) in window.iter_mut().zip(&col.val) { *r -= s * x; }
-            }
+            for &(d, c) in &self.funcs[w][..self.nfun[w]] { out(d, c * fc); }
+        }
+    }
+
+    /// End of a step (the infrastructure is updated): vehicle correction z = z* + K̂_V⁻¹ E f,
+    /// the vehicles' Newmark update, and the record.
+    fn finish(&mut self, t: f64, step: usize, st: StateView) -> Result<()> {
+        let model = self.model;
+        for (ci, &w) in model.contact_wheels.iter().enumerate() {
+            let fc = self.f[ci];
+            if fc == 0.0 { continue; }
             let wh = &model.wheels[w];
             let v_ = wh.vehicle;
             let s0 = model.z_start[v_];
             let zi = wh.z_dof.unwrap() - s0;
-            let inv = &khv_inv[v_];
-            for i in 0..model.vehicles[v_].n_dof() { z_new[s0 + i] += inv[(i, zi)] * fc; }
+            let inv = &self.khv_inv[v_];
+            for i in 0..model.vehicles[v_].n_dof() { self.z_new[s0 + i] += inv[(i, zi)] * fc; }
         }
-        nm.update(&rhs, &mut u, &mut v, &mut a);
-        nm.update(&z_new, &mut z, &mut zv, &mut za);
+        self.nm.update(&self.z_new, &mut self.z, &mut self.zv, &mut self.za);
+        if let Some(i) = (0..model.n_z).find(|&i| !(self.z[i].is_finite() && self.zv[i].is_finite() && self.za[i].is_finite())) {
+            let v = model.z_start.iter().rposition(|&s| s <= i).unwrap_or(0);
+            let w = model.wheels.iter().position(|wh| wh.vehicle == v).unwrap_or(0);
+            return Err(TtbiError::Divergence(format!(
+                "at t = {t:.6} s (step {step}), wheelset {w}: non-finite state of vehicle {v} (DOF {}): the run diverged (likely causes: a vehicle \
+                 stiffness, damping or mass far outside the physical range, or a contact force that grew without bound)",
+                i - model.z_start[v])));
+        }
+        if step % model.spec.solver.record_every == 0 { self.record(t, st); }
+        Ok(())
+    }
 
-        if step % 64 == 0 && !(u.iter().all(|x| x.is_finite()) && z.iter().all(|x| x.is_finite())) {
-            return Err(TtbiError::Divergence(format!("at t = {t:.6} s (step {step}): non-finite state")));
+    fn record(&mut self, t: f64, st: StateView) {
+        let model = self.model;
+        for w in 0..model.wheels.len() {
+            let x = model.wheel_x(w, t);
+            self.wx[w] = x;
+            self.irr[w] = model.profile.at(x, &mut self.hints[w]);
+            self.rail[w] = st.apply(&self.funcs[w][..self.nfun[w]], st.u);
         }
-        // Columns behind the last wheel are no longer needed.
-        let x_rear = cw.iter().map(|&w| model.wheel_x(w, t)).fold(f64::INFINITY, f64::min);
-        cache.evict(x_rear - 2.0 * h_max);
+        self.rec.record(t, &self.sections, st, &self.f_all, &self.rail, &self.irr, &self.wx, &self.z, &self.zv, &self.za, self.full_field);
+    }
 
-        if step % every == 0 {
-            observe(t, &funcs, &nfun, &mut hints, &u, &mut rail, &mut irr, &mut wx);
-            rec.record(t, &sections, &u, &v, &a, &f_all, &rail, &irr, &wx, &z, &zv, &za, full_field);
+    /// x (m) of the rearmost interacting wheel at time t.
+    fn x_rear(&self, t: f64) -> f64 {
+        self.model.contact_wheels.iter().map(|&w| self.model.wheel_x(w, t)).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The contact wheelset nearest to x (m) at time t (for messages).
+    fn wheel_near(&self, x: f64, t: f64) -> usize {
+        let m = self.model;
+        (0..m.wheels.len()).min_by(|&a, &b| (m.wheel_x(a, t) - x).abs().total_cmp(&(m.wheel_x(b, t) - x).abs())).unwrap_or(0)
+    }
+
+    fn into_output(self, shared: &Shared, stepping_s: f64, ensemble_size: usize) -> RunOutput {
+        let model = self.model;
+        let mut dof_names = Vec::new();
+        let mut body_dofs = Vec::new();
+        for (iv, vm) in model.vehicles.iter().enumerate() {
+            for nme in &vm.dof_names { dof_names.push(format!("vehicle{iv}.{nme}")); }
+            if let Some(b) = vm.body_dof { body_dofs.push(model.z_start[iv] + b); }
         }
-        if step % 256 == 0 && !progress(step, n_steps) {
-            return Err(TtbiError::Interrupted(format!("stopped at t = {t:.4} s (step {step} of {n_steps})")));
+        RunOutput {
+            records: self.rec,
+            info: RunInfo {
+                n_dof: model.n_dof(), n_steps: self.n_steps, factor_nnz: shared.fact.factor_nnz(), columns_computed: shared.cache.computed,
+                columns_max_live: shared.cache.max_live, newton_iterations_total: self.it_total, newton_iterations_max: self.it_max,
+                setup_s: self.setup_s + shared.setup_s, stepping_s, ensemble_size,
+            },
+            section_x: self.sections.iter().map(|s| s.x).collect(),
+            dof_names,
+            body_dofs,
+            wheel_offsets: model.wheels.iter().map(|w| w.offset).collect(),
+            static_contact_force: self.static_f,
+            loss_of_contact_steps: self.loss_steps,
+            loss_of_contact_time_s: self.loss_any_steps as f64 * self.nm.dt,
         }
     }
-    progress(n_steps, n_steps);
-    let stepping_s = t_loop.elapsed().as_secs_f64();
+}
 
-    let mut dof_names = Vec::new();
-    let mut body_dofs = Vec::new();
-    for (iv, vm) in model.vehicles.iter().enumerate() {
-        for nme in &vm.dof_names { dof_names.push(format!("vehicle{iv}.{nme}")); }
-        if let Some(b) = vm.body_dof { body_dofs.push(model.z_start[iv] + b); }
+/// Remove slot m from an interleaved n × k array (a member finished).
+fn remove_slot(x: &mut Vec<f64>, k: usize, m: usize) {
+    let n = x.len() / k;
+    let mut w = 0;
+    for i in 0..n {
+        for j in 0..k {
+            if j != m { x[w] = x[i * k + j]; w += 1; }
+        }
     }
-    Ok(RunOutput {
-        records: rec,
-        info: RunInfo {
-            n_dof: n, n_steps, factor_nnz: fact.factor_nnz(), columns_computed: cache.computed,
-            columns_max_live: cache.max_live, newton_iterations_total: it_total, newton_iterations_max: it_max,
-            setup_s, stepping_s,
-        },
-        section_x: sections.iter().map(|s| s.x).collect(),
-        dof_names,
-        body_dofs,
-        wheel_offsets: model.wheels.iter().map(|w| w.offset).collect(),
-        static_contact_force: st.f,
-    })
+    x.truncate(n * (k - 1));
+}
+
+/// Runs that share one K̂_I, stepped in lockstep. A member whose run ends leaves the group.
+pub struct Ensemble<'a> {
+    shared: Shared,
+    members: Vec<Stepper<'a>>,
+    /// Index of every active member among the models given to `new`.
+    ids: Vec<usize>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    rhs: Vec<f64>,
+    step: usize,
+    size: usize,
+    /// Contact correction scratch: the columns used this step, their coefficients (k per
+    /// column, zero for members that do not use it) and how many members use each.
+    slot_of_dof: Vec<usize>,
+    used: Vec<(usize, usize)>,
+    coef: Vec<f64>,
+    users: Vec<(usize, usize)>,
+}
+
+/// Bitwise equality of two f64 slices.
+fn same_bits(a: &[f64], b: &[f64]) -> bool { a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()) }
+
+/// True when two models have the same effective infrastructure matrix and everything else the
+/// shared part depends on: DOF positions, M, C, K (bit for bit), dt, β, γ, the column
+/// truncation tolerance. Then one factor and one column cache serve both.
+pub fn same_infrastructure(a: &Model, b: &Model) -> bool {
+    let (sa, sb) = (&a.spec.solver, &b.spec.solver);
+    let csc = |x: &crate::assembly::Csc, y: &crate::assembly::Csc| x.n == y.n && x.col_ptr == y.col_ptr && x.row_idx == y.row_idx && same_bits(&x.val, &y.val);
+    a.n_dof() == b.n_dof()
+        && same_bits(&[sa.dt_s, sa.newmark_beta, sa.newmark_gamma, sa.response_drop_tolerance], &[sb.dt_s, sb.newmark_beta, sb.newmark_gamma, sb.response_drop_tolerance])
+        && same_bits(&a.layout.dof_x, &b.layout.dof_x)
+        && same_bits(&a.layout.surface.iter().map(|e| e.length).collect::<Vec<_>>(), &b.layout.surface.iter().map(|e| e.length).collect::<Vec<_>>())
+        && csc(&a.infra.k, &b.infra.k) && csc(&a.infra.m, &b.infra.m) && csc(&a.infra.c, &b.infra.c)
+}
+
+/// A hash of everything `same_infrastructure` compares (equal models hash equal): the group key.
+pub fn infrastructure_key(m: &Model) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let s = &m.spec.solver;
+    m.n_dof().hash(&mut h);
+    for x in [s.dt_s, s.newmark_beta, s.newmark_gamma, s.response_drop_tolerance] { x.to_bits().hash(&mut h); }
+    for x in &m.layout.dof_x { x.to_bits().hash(&mut h); }
+    for e in &m.layout.surface { e.length.to_bits().hash(&mut h); }
+    for c in [&m.infra.k, &m.infra.m, &m.infra.c] {
+        c.col_ptr.hash(&mut h);
+        c.row_idx.hash(&mut h);
+        for x in &c.val { x.to_bits().hash(&mut h); }
+    }
+    h.finish()
+}
+
+/// The largest ensemble stepped in lockstep (BENCHMARKS.md: the gain per member has saturated).
+pub const MAX_ENSEMBLE: usize = 32;
+
+/// A failure of one member: its index among the models, and the error.
+pub type MemberError = (usize, TtbiError);
+
+impl<'a> Ensemble<'a> {
+    /// Set up every member; the models must share their infrastructure (`same_infrastructure`).
+    pub fn new(models: &[&'a Model], full_field: bool) -> std::result::Result<Ensemble<'a>, MemberError> {
+        let first = *models.first().ok_or((0, TtbiError::InvalidInput("an ensemble needs at least one run".into())))?;
+        if let Some(i) = models.iter().position(|m| !same_infrastructure(first, m)) {
+            return Err((i, TtbiError::InvalidInput(format!("run {i} does not share the effective infrastructure matrix of run 0"))));
+        }
+        let shared = Shared::new(first).map_err(|e| (0, e))?;
+        let (k, n) = (models.len(), shared.n);
+        let mut members = Vec::with_capacity(k);
+        let (mut u, mut v, mut a) = (vec![0.0; n * k], vec![0.0; n * k], vec![0.0; n * k]);
+        for (m, model) in models.iter().enumerate() {
+            let (s, (u0, v0, a0)) = Stepper::new(model, full_field).map_err(|e| (m, e))?;
+            for i in 0..n { u[i * k + m] = u0[i]; v[i * k + m] = v0[i]; a[i * k + m] = a0[i]; }
+            members.push(s);
+        }
+        Ok(Ensemble {
+            shared, members, ids: (0..k).collect(), u, v, a, rhs: vec![0.0; n * k], step: 0, size: k,
+            slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
+        })
+    }
+
+    /// Run every member to its end. `progress(steps done, total)` summed over the members,
+    /// about every 256 steps; false stops the run. Outputs in the order of the models.
+    pub fn run(mut self, progress: Progress) -> std::result::Result<Vec<RunOutput>, MemberError> {
+        let total: usize = self.members.iter().map(|s| s.n_steps).sum();
+        let last = self.members.iter().map(|s| s.n_steps).max().unwrap_or(0);
+        let mut outputs: Vec<Option<RunOutput>> = (0..self.size).map(|_| None).collect();
+        let t_loop = Instant::now();
+        let mut done_before = 0; // steps of members that have finished
+        self.retire(&mut outputs, &t_loop, &mut done_before);
+        while !self.members.is_empty() {
+            self.step()?;
+            self.retire(&mut outputs, &t_loop, &mut done_before);
+            let step = self.step;
+            if step % 256 == 0 && !progress(done_before + step * self.members.len(), total) {
+                let t = step as f64 * self.shared.nm.dt;
+                return Err((self.ids.first().copied().unwrap_or(0), TtbiError::Interrupted(format!("stopped at t = {t:.4} s (step {step} of {last})"))));
+            }
+        }
+        progress(total, total);
+        Ok(outputs.into_iter().map(|o| o.expect("every member finished")).collect())
+    }
+
+    /// Members whose run has ended leave the group (their slot is removed from the state).
+    fn retire(&mut self, outputs: &mut [Option<RunOutput>], t_loop: &Instant, done_before: &mut usize) {
+        let mut m = self.members.len();
+        while m > 0 {
+            m -= 1;
+            if self.members[m].n_steps > self.step { continue; }
+            let k = self.members.len();
+            for x in [&mut self.u, &mut self.v, &mut self.a, &mut self.rhs] { remove_slot(x, k, m); }
+            let s = self.members.remove(m);
+            let id = self.ids.remove(m);
+            *done_before += s.n_steps;
+            outputs[id] = Some(s.into_output(&self.shared, t_loop.elapsed().as_secs_f64(), self.size));
+        }
+    }
+
+    fn step(&mut self) -> std::result::Result<(), MemberError> {
+        let k = self.members.len();
+        self.step += 1;
+        let step = self.step;
+        let nm = self.shared.nm;
+        let t = step as f64 * nm.dt;
+        // Infrastructure predictors of all members: u* = K̂⁻¹ (M q1 + C q2 − B_p F_p).
+        self.shared.rhs_op.compute(&nm, &self.u, &self.v, &self.a, k, &mut self.rhs);
+        for (m, s) in self.members.iter_mut().enumerate() { s.load(t, &mut self.rhs, k, m); }
+        if k == 1 { self.shared.fact.solve_in_place(&mut self.rhs); } else { self.shared.fact.solve_many_in_place(&mut self.rhs, k); }
+        // Each member's vehicles and contact forces.
+        {
+            let Shared { cache, fact, .. } = &mut self.shared;
+            for (m, s) in self.members.iter_mut().enumerate() {
+                s.contact(t, step, cache, fact, &self.rhs, k, m).map_err(|e| (self.ids[m], e))?;
+            }
+        }
+        self.correct(k);
+        // A non-finite infrastructure state stops the run on the step it appears.
+        let ok = nm.update_checked(&self.rhs, &mut self.u, &mut self.v, &mut self.a);
+        if !ok {
+            let bad = (0..self.u.len()).find(|&p| !(self.u[p].is_finite() && self.v[p].is_finite() && self.a[p].is_finite())).unwrap_or(0);
+            let (i, m) = (bad / k, bad % k);
+            let x = self.shared.dof_x[i];
+            let w = self.members[m].wheel_near(x, t);
+            return Err((self.ids[m], TtbiError::Divergence(format!(
+                "at t = {t:.6} s (step {step}), wheelset {w}: non-finite infrastructure state (first at DOF {i}, x = {x:.3} m): the run diverged \
+                 (likely causes: a stiffness, mass or load far outside the \
+                 physical range, or a contact force that grew without bound)"))));
+        }
+        for (m, s) in self.members.iter_mut().enumerate() {
+            s.finish(t, step, StateView { u: &self.u, v: &self.v, a: &self.a, k, m }).map_err(|e| (self.ids[m], e))?;
+        }
+        // Columns behind the last wheel of the last member are no longer needed.
+        let x_rear = self.members.iter().map(|s| s.x_rear(t)).fold(f64::INFINITY, f64::min);
+        self.shared.cache.evict(x_rear - 2.0 * self.shared.h_max);
+        Ok(())
+    }
+
+    /// u = u* − K̂⁻¹ B f for every member, column by column in DOF order: each column of the
+    /// cache is applied once to all members that use it (k contiguous values per row when most
+    /// do). A member's entries see the same operations in the same order whatever the others do.
+    fn correct(&mut self, k: usize) {
+        self.used.clear();
+        self.users.clear();
+        self.coef.clear();
+        let (slot_of_dof, used, coef, users) = (&mut self.slot_of_dof, &mut self.used, &mut self.coef, &mut self.users);
+        for (m, s) in self.members.iter().enumerate() {
+            s.for_each_correction(|d, sc| {
+                let slot = if slot_of_dof[d] == usize::MAX {
+                    let sl = used.len();
+                    slot_of_dof[d] = sl;
+                    used.push((d, sl));
+                    coef.resize((sl + 1) * k, 0.0);
+                    users.push((0, usize::MAX));
+                    sl
+                } else { slot_of_dof[d] };
+                // users: (count, last member counted)
+                if users[slot].1 != m { users[slot] = (users[slot].0 + 1, m); }
+                coef[slot * k + m] += sc;
+            });
+        }
+        used.sort_unstable();
+        let rhs = &mut self.rhs;
+        for &(d, slot) in used.iter() {
+            slot_of_dof[d] = usize::MAX;
+            let col = self.shared.cache.get(d);
+            let cf = &coef[slot * k..(slot + 1) * k];
+            let (lo, len) = (col.lo, col.val.len());
+            if k == 1 {
+                let s = cf[0];
+                for (r, x) in rhs[lo..lo + len].iter_mut().zip(&col.val) { *r -= s * x; }
+            } else if 4 * users[slot].0 >= k {
+                for (row, x) in rhs[lo * k..(lo + len) * k].chunks_exact_mut(k).zip(&col.val) {
+                    for (r, s) in row.iter_mut().zip(cf) { *r -= s * x; }
+                }
+            } else {
+                for (m, &s) in cf.iter().enumerate() {
+                    if s == 0.0 { continue; }
+                    for (r, x) in rhs[lo * k + m..].iter_mut().step_by(k).zip(&col.val) { *r -= s * x; }
+                }
+            }
+        }
+    }
+}
+
+/// Run one model alone: the one-member ensemble.
+pub fn run(model: &Model, full_field: bool, progress: Progress) -> Result<RunOutput> {
+    let mut out = Ensemble::new(&[model], full_field).and_then(|e| e.run(progress)).map_err(|(_, e)| e)?;
+    Ok(out.pop().expect("one output"))
+}
+
+/// Run models that share their infrastructure as one lockstep ensemble; outputs in order.
+pub fn run_ensemble(models: &[&Model], full_field: bool, progress: Progress) -> std::result::Result<Vec<RunOutput>, MemberError> {
+    Ensemble::new(models, full_field)?.run(progress)
 }
 
 #[cfg(test)]
@@ -356,5 +709,85 @@ mod tests {
     fn order_key_preserves_the_order_of_floats() {
         let xs = [-1e300, -150.3, -1.0, -1e-300, 0.0, 1e-300, 0.3, 0.6, 29.7, 1e12];
         for w in xs.windows(2) { assert!(order_key(w[0]) < order_key(w[1]), "{} {}", w[0], w[1]); }
+    }
+}
+
+#[cfg(test)]
+mod fault_tests {
+    //! A non-finite value injected into one member's state must stop the run on the very step
+    //! it first enters the arithmetic, with time, step, wheelset and cause, and never panic.
+    use super::*;
+    use crate::spec::ModelSpec;
+
+    fn model(vehicle: &str, contact: &str) -> Model {
+        let kc = if vehicle.contains("moving_force") { "[]" } else { "[2e9]" };
+        let json = format!(r#"{{
+          "vehicles": [{vehicle}], "speed_mps": 25.0,
+          "track": {{"has_rail": false, "rail_E_Pa": 1, "rail_I_m4": 1, "rail_mass_per_length_kg_per_m": 1,
+                     "rail_damping_ratio": 0, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
+                     "embankment_chain": [], "bridge_chain": [], "deck_added_mass_kg_per_m": 0, "extension_m": 5}},
+          "decks": [{{"length_m": 30, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
+                     "damping_ratio": 0.02, "elements_per_sleeper": 2,
+                     "supports": [{{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}},
+                                  {{"x_m": 30, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}}]}}],
+          "solver": {{"dt_s": 0.001, "contact": "{contact}", "hertz_coefficient_N_per_m1_5": 1.687e11,
+                      "contact_stiffness_N_per_m": {kc}, "approach_m": 3, "departure_m": 3, "free_vibration_s": 0}},
+          "output": {{"sections_m": [15.0]}}
+        }}"#);
+        Model::build(ModelSpec::from_json(&json).unwrap()).unwrap()
+    }
+    const SPRUNG: &str = r#"{"type": "sprung_mass", "mass_kg": 5750, "stiffness_N_per_m": 1.595e6, "damping_Ns_per_m": 1e4, "wheel_mass_kg": 700, "length_m": 0}"#;
+    const FORCE: &str = r#"{"type": "moving_force", "axle_loads_N": [1e5], "axle_offsets_m": [0.0], "length_m": 0.0}"#;
+
+    fn divergence(e: MemberError) -> String {
+        match e { (_, TtbiError::Divergence(m)) => m, (_, other) => panic!("expected a divergence, got {other:?}") }
+    }
+
+    #[test]
+    fn non_finite_infrastructure_state_stops_on_its_step() {
+        for bad in [f64::NAN, f64::INFINITY] {
+            let m = model(FORCE, "hertz");
+            let mut e = Ensemble::new(&[&m], false).unwrap();
+            for _ in 0..200 { e.step().unwrap(); }
+            e.v[40] = bad;
+            let msg = divergence(e.step().unwrap_err());
+            assert!(msg.contains("(step 201)") && msg.contains("non-finite infrastructure state") && msg.contains("likely causes"), "{msg}");
+        }
+    }
+
+    #[test]
+    fn non_finite_vehicle_or_contact_state_stops_on_its_step_under_every_law() {
+        for law in ["hertz", "linear", "bonded"] {
+            for what in ["vehicle", "force"] {
+                let m = model(SPRUNG, law);
+                let mut e = Ensemble::new(&[&m], false).unwrap();
+                for _ in 0..200 { e.step().unwrap(); }
+                if what == "vehicle" { e.members[0].zv[0] = f64::NAN; } else { e.members[0].f[0] = f64::NAN; }
+                let msg = divergence(e.step().unwrap_err());
+                assert!(msg.contains("(step 201)") && msg.contains("wheelset 0") && msg.contains("likely causes"), "{law} {what}: {msg}");
+            }
+        }
+    }
+
+    #[test]
+    fn one_failing_member_names_itself() {
+        let (a, b) = (model(SPRUNG, "hertz"), model(SPRUNG, "hertz"));
+        let mut e = Ensemble::new(&[&a, &b], false).unwrap();
+        for _ in 0..10 { e.step().unwrap(); }
+        e.members[1].z[0] = f64::INFINITY;
+        let (who, _) = e.step().unwrap_err();
+        assert_eq!(who, 1);
+    }
+
+    #[test]
+    fn loss_of_contact_is_counted_every_step() {
+        // Against the recorded forces of the same run (recorded every step): steps 1..n with F <= 0.
+        let mut m = model(SPRUNG, "hertz");
+        m.profile = crate::irregularity::Profile::new(&[-20.0, 10.0, 10.2, 10.4, 60.0], &[0.0, 0.0, 0.004, 0.0, 0.0]);
+        let out = run(&m, false, &mut |_, _| true).unwrap();
+        let lost = out.records.contact_force[1..].iter().filter(|&&f| f <= 0.0).count();
+        assert!(lost > 0, "the 4 mm bump must lift the wheel");
+        assert_eq!(out.loss_of_contact_steps, vec![lost]);
+        assert!((out.loss_of_contact_time_s - lost as f64 * 0.001).abs() < 1e-12);
     }
 }

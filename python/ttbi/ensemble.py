@@ -1,16 +1,85 @@
 """Many passages at once: ``simulate_many(cases)`` returns one ``Result`` per case, in order.
 
-Placeholder implementation: the cases run one by one through ``simulate``. The lockstep
-ensemble stepper (cases sharing one factored effective matrix advance together) replaces it."""
+Cases whose effective infrastructure matrix is identical (same bridge, track, approach and
+departure lengths as resolved for the train, time step and Newmark parameters) step in lockstep
+through one factorization: each step does one multi-right-hand-side solve and one Newmark
+right-hand side for the whole group, while every case keeps its own vehicles, contact forces,
+recorder and end time. The grouping is decided in the Rust core from the assembled matrices
+(``rust/ensemble.rs``); cases that fit no group run alone. Each result is bit for bit the one
+``simulate`` gives for that case (``tests/test_ensemble.py``).
+"""
 from __future__ import annotations
 
+import json
+import time
 from typing import Callable, List, Optional, Sequence
 
-from .model import Case
+import numpy as np
+
+from . import _core
+from .model import Case, CaseError
 from .result import Result
-from .simulate import simulate
+from .simulate import _check_time_step, build_spec
 
 
 def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, int], None]] = None) -> List[Result]:
-    """Run every case; the i-th ``Result`` equals ``simulate(cases[i])``."""
-    return [simulate(c, progress=progress) for c in cases]
+    """Run every case; the i-th ``Result`` equals ``simulate(cases[i])``.
+
+    ``progress(steps done, total)`` counts the time steps of all cases (about every 256 steps).
+    Every case is checked before any computation (``CaseError`` names the case index); a run
+    that diverges raises ``RuntimeError`` naming its case; Ctrl-C raises ``KeyboardInterrupt``.
+    ``Result.wall_time_s`` is the call's wall time shared evenly among the cases (they ran
+    together); ``Result.info["ensemble_size"]`` is the size of the lockstep group a case ran in.
+    """
+    cases = list(cases)
+    for i, c in enumerate(cases):
+        if not isinstance(c, Case):
+            raise CaseError(f"simulate_many(cases): case {i}: expected a ttbi.Case, got {type(c).__name__}")
+    specs = []
+    for i, c in enumerate(cases):
+        try:
+            spec = build_spec(c)
+        except CaseError as e:
+            raise CaseError(f"case {i}: {e}") from None
+        _check_time_step(c, spec)
+        specs.append(spec)
+    results: List[Optional[Result]] = [None] * len(cases)
+    t0 = time.perf_counter()
+    # The core takes one full_field flag per call: cases are run in (at most) two calls.
+    offset = 0
+    for full in (False, True):
+        idx = [i for i, c in enumerate(cases) if bool(c.output.full_field) == full]
+        if not idx:
+            continue
+        cb = None
+        if progress is not None:
+            def cb(done, total, _off=offset):
+                progress(_off + done, _off + total)
+        try:
+            raws = _core.simulate_many([json.dumps(specs[i]) for i in idx], full, cb)
+        except ValueError as e:
+            # "case j: ..." names the index within this call: name the caller's index.
+            msg = str(e)
+            if msg.startswith("case "):
+                j, _, rest = msg[5:].partition(": ")
+                if j.isdigit():
+                    msg = f"case {idx[int(j)]}: {rest}"
+            raise CaseError(msg) from None
+        except RuntimeError as e:
+            msg = str(e)
+            if msg.startswith("case "):
+                j, _, rest = msg[5:].partition(": ")
+                if j.isdigit():
+                    raise RuntimeError(f"case {idx[int(j)]}: {rest}") from None
+            raise
+        for i, raw in zip(idx, raws):
+            results[i] = raw
+        offset += sum(int(r["info"]["n_steps"]) for r in raws)
+    wall = (time.perf_counter() - t0) / max(len(cases), 1)
+    out = []
+    for c, spec, raw in zip(cases, specs, results):
+        # As simulate() wraps its result.
+        raw["profile_x"] = np.asarray(spec["irregularity"]["x_m"])
+        raw["profile_r"] = np.asarray(spec["irregularity"]["r_m"])
+        out.append(Result(case=c, raw=raw, wall_time_s=wall))
+    return out

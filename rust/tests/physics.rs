@@ -111,3 +111,35 @@ fn coupled_undamped_system_satisfies_the_discrete_energy_balance() {
     assert!(max_e > 1.0);
     assert!(worst < 1e-9 * max_e);
 }
+
+#[test]
+fn ensemble_members_are_bitwise_the_runs_alone() {
+    // Three sprung masses at 18, 25 and 31 m/s (free vibration 0: speed does not enter the
+    // layout, so K̂ is shared) plus a moving force, stepped in lockstep; each member's full
+    // field and histories must equal, bit for bit, the same run alone (tolerance zero: the
+    // kernels repeat each run's arithmetic in order, see rust/stepper.rs).
+    let sprung = r#"{"type": "sprung_mass", "mass_kg": 5750, "stiffness_N_per_m": 1.595e6, "damping_Ns_per_m": 2e4, "wheel_mass_kg": 700, "length_m": 0}"#;
+    let force = r#"{"type": "moving_force", "axle_loads_N": [1e5], "axle_offsets_m": [0.0], "length_m": 0.0}"#;
+    let mut models = Vec::new();
+    for (v, speed) in [(sprung, 18.0), (sprung, 25.0), (sprung, 31.0), (force, 25.0)] {
+        let mut s = spec(v, "hertz", 0.02, 0.0);
+        s.speed_mps = speed;
+        models.push(Model::build(s).unwrap());
+    }
+    // A moving force has no contact wheel, so its layout is the same: one group of four.
+    let refs: Vec<&Model> = models.iter().collect();
+    let many = _core::stepper::run_ensemble(&refs, true, &mut |_, _| true).map_err(|(_, e)| e).unwrap();
+    for (m, a) in models.iter().zip(&many) {
+        let b = run(m, true, &mut |_, _| true).unwrap();
+        assert_eq!(a.info.ensemble_size, 4);
+        assert_eq!(a.info.n_steps, b.info.n_steps);
+        let (ra, rb) = (&a.records, &b.records);
+        for (name, x, y) in [("t", &ra.t, &rb.t), ("F", &ra.contact_force, &rb.contact_force), ("u", &ra.full_u, &rb.full_u), ("v", &ra.full_v, &rb.full_v),
+                             ("z", &ra.z, &rb.z), ("za", &ra.z_acc, &rb.z_acc), ("M", &ra.section_moment, &rb.section_moment), ("acc", &ra.section_acc, &rb.section_acc)] {
+            assert_eq!(x.len(), y.len(), "{name}");
+            assert!(x.iter().zip(y).all(|(p, q)| p == q), "{name} differs");
+        }
+        assert_eq!(a.loss_of_contact_steps, b.loss_of_contact_steps);
+    }
+    assert!(many[0].info.n_steps > many[2].info.n_steps, "the slower member runs longer");
+}
