@@ -78,7 +78,7 @@ impl Cholesky {
         self.work.resize(n * k, 0.0);
         self.acc.resize(k, 0.0);
         let (w, acc) = (&mut self.work[..n * k], &mut self.acc[..k]);
-        for (i, &f) in self.fwd.iter().enumerate() { w[i * k..(i + 1) * k].copy_from_slice(&x[f * k..(f + 1) * k]); }
+        permute_rows(w, x, &self.fwd, k);
         let (cp, ri, lv) = (&self.col_ptr, &self.row_idx, &self.values);
         // L y = b: column j scales row j, then updates the rows below it.
         for j in 0..n {
@@ -104,7 +104,7 @@ impl Cholesky {
             let d = lv[p0].recip();
             for (v, a) in head[j * k..].iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
         }
-        for (i, &f) in self.inv.iter().enumerate() { x[i * k..(i + 1) * k].copy_from_slice(&w[f * k..(f + 1) * k]); }
+        permute_rows(x, w, &self.inv, k);
     }
 
     /// x ← A⁻¹ x
@@ -117,6 +117,27 @@ impl Cholesky {
     pub fn n(&self) -> usize { self.n }
     /// Non-zeros of the factor L.
     pub fn factor_nnz(&self) -> usize { self.values.len() }
+}
+
+/// dst row i ← src row p[i] (rows of k values). Fixed-width copies for the common k: a
+/// slice copy of a runtime length is a memmove call per row, measurable at n calls per solve.
+fn permute_rows(dst: &mut [f64], src: &[f64], p: &[usize], k: usize) {
+    fn fixed<const W: usize>(dst: &mut [f64], src: &[f64], p: &[usize]) {
+        for (d, &f) in dst.chunks_exact_mut(W).zip(p) {
+            let s: &[f64; W] = src[f * W..(f + 1) * W].try_into().expect("row of W values");
+            let d: &mut [f64; W] = d.try_into().expect("row of W values");
+            *d = *s;
+        }
+    }
+    match k {
+        1 => fixed::<1>(dst, src, p),
+        2 => fixed::<2>(dst, src, p),
+        4 => fixed::<4>(dst, src, p),
+        8 => fixed::<8>(dst, src, p),
+        16 => fixed::<16>(dst, src, p),
+        32 => fixed::<32>(dst, src, p),
+        _ => for (i, &f) in p.iter().enumerate() { dst[i * k..(i + 1) * k].copy_from_slice(&src[f * k..(f + 1) * k]); },
+    }
 }
 
 #[cfg(test)]

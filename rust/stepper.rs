@@ -152,6 +152,7 @@ pub struct Shared {
     fact: Cholesky,
     rhs_op: NewmarkRhs,
     cache: ColumnCache,
+    flex: Flexibility,
     dof_x: Vec<f64>,
     h_max: f64,
     n: usize,
@@ -168,8 +169,49 @@ impl Shared {
         Ok(Shared {
             nm, fact, rhs_op: NewmarkRhs::new(&model.infra.m, &model.infra.c),
             cache: ColumnCache::new(&model.layout.dof_x, model.spec.solver.response_drop_tolerance),
+            flex: Flexibility { key: Vec::new(), g: DMatrix::zeros(0, 0) },
             dof_x: model.layout.dof_x.clone(), h_max, n, setup_s: t0.elapsed().as_secs_f64(),
         })
+    }
+}
+
+/// The infrastructure part of the contact flexibility, Bᵀ K̂_I⁻¹ B, for the wheel functionals
+/// it was computed at (`key`: per contact wheel its entry count, then its (DOF, coefficient
+/// bits)). Members whose wheels sit on the same functionals at a step reuse it: the same
+/// operations would give the same bits.
+struct Flexibility {
+    key: Vec<(usize, u64)>,
+    g: DMatrix<f64>,
+}
+
+impl Flexibility {
+    fn matches(&self, cw: &[usize], funcs: &[[(usize, f64); 4]], nfun: &[usize]) -> bool {
+        let mut it = self.key.iter();
+        for &w in cw {
+            if it.next() != Some(&(nfun[w], 0)) { return false; }
+            for &(d, c) in &funcs[w][..nfun[w]] { if it.next() != Some(&(d, c.to_bits())) { return false; } }
+        }
+        it.next().is_none() && !self.key.is_empty()
+    }
+
+    fn compute(&mut self, cw: &[usize], funcs: &[[(usize, f64); 4]], nfun: &[usize], cache: &ColumnCache) {
+        self.key.clear();
+        for &w in cw {
+            self.key.push((nfun[w], 0));
+            for &(d, c) in &funcs[w][..nfun[w]] { self.key.push((d, c.to_bits())); }
+        }
+        let nc = cw.len();
+        if self.g.nrows() != nc { self.g = DMatrix::zeros(nc, nc); }
+        for (ci, &wi) in cw.iter().enumerate() {
+            for (cj, &wj) in cw.iter().enumerate() {
+                let mut gij = 0.0;
+                for &(dj, cj_) in &funcs[wj][..nfun[wj]] {
+                    let col = cache.get(dj);
+                    for &(di, ci_) in &funcs[wi][..nfun[wi]] { gij += ci_ * cj_ * col.at(di); }
+                }
+                self.g[(ci, cj)] = gij;
+            }
+        }
     }
 }
 
@@ -315,7 +357,8 @@ impl<'a> Stepper<'a> {
 
     /// After the solve (rhs holds every member's u*): the vehicle predictor, the flexibility G,
     /// the predicted penetrations and the contact Newton for this member's forces.
-    fn contact(&mut self, t: f64, step: usize, cache: &mut ColumnCache, fact: &mut Cholesky, rhs: &[f64], k: usize, m: usize) -> Result<()> {
+    #[inline(never)]
+    fn contact(&mut self, t: f64, step: usize, cache: &mut ColumnCache, fact: &mut Cholesky, flex: &mut Flexibility, rhs: &[f64], k: usize, m: usize) -> Result<()> {
         let model = self.model;
         let spec = &model.spec;
         // Vehicle predictor z* = K̂_V⁻¹ (F_g + M q1 + C q2), vehicle by vehicle.
@@ -345,14 +388,13 @@ impl<'a> Stepper<'a> {
             let us: f64 = funcs[w][..nfun[w]].iter().map(|&(d, c)| c * rhs[d * k + m]).sum();
             self.d_star[ci] = us + r - self.z_new[model.wheels[w].z_dof.unwrap()];
         }
+        // G = Bᵀ K̂_I⁻¹ B (shared with the previous member when its wheels sit on the same
+        // functionals: same speed and train) + Eᵀ K̂_V⁻¹ E (this member's vehicles).
+        if !flex.matches(cw, funcs, nfun) { flex.compute(cw, funcs, nfun, cache); }
         for (ci, &wi) in cw.iter().enumerate() {
             let zi = model.wheels[wi].z_dof.unwrap();
             for (cj, &wj) in cw.iter().enumerate() {
-                let mut gij = 0.0;
-                for &(dj, cj_) in &funcs[wj][..nfun[wj]] {
-                    let col = cache.get(dj);
-                    for &(di, ci_) in &funcs[wi][..nfun[wi]] { gij += ci_ * cj_ * col.at(di); }
-                }
+                let mut gij = flex.g[(ci, cj)];
                 let zj = model.wheels[wj].z_dof.unwrap();
                 if model.wheels[wi].vehicle == model.wheels[wj].vehicle {
                     let v = model.wheels[wi].vehicle;
@@ -401,6 +443,7 @@ impl<'a> Stepper<'a> {
 
     /// End of a step (the infrastructure is updated): vehicle correction z = z* + K̂_V⁻¹ E f,
     /// the vehicles' Newmark update, and the record.
+    #[inline(never)]
     fn finish(&mut self, t: f64, step: usize, st: StateView) -> Result<()> {
         let model = self.model;
         for (ci, &w) in model.contact_wheels.iter().enumerate() {
@@ -504,6 +547,8 @@ pub struct Ensemble<'a> {
     used: Vec<(usize, usize)>,
     coef: Vec<f64>,
     users: Vec<(usize, usize)>,
+    member_cols: Vec<Vec<(usize, usize)>>,
+    delta: Vec<f64>,
 }
 
 /// Bitwise equality of two f64 slices.
@@ -564,6 +609,7 @@ impl<'a> Ensemble<'a> {
         Ok(Ensemble {
             shared, members, ids: (0..k).collect(), u, v, a, rhs: vec![0.0; n * k], step: 0, size: k,
             slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
+            member_cols: Vec::new(), delta: Vec::new(),
         })
     }
 
@@ -616,9 +662,10 @@ impl<'a> Ensemble<'a> {
         if k == 1 { self.shared.fact.solve_in_place(&mut self.rhs); } else { self.shared.fact.solve_many_in_place(&mut self.rhs, k); }
         // Each member's vehicles and contact forces.
         {
-            let Shared { cache, fact, .. } = &mut self.shared;
+            let Shared { cache, fact, flex, .. } = &mut self.shared;
+            flex.key.clear();
             for (m, s) in self.members.iter_mut().enumerate() {
-                s.contact(t, step, cache, fact, &self.rhs, k, m).map_err(|e| (self.ids[m], e))?;
+                s.contact(t, step, cache, fact, flex, &self.rhs, k, m).map_err(|e| (self.ids[m], e))?;
             }
         }
         self.correct(k);
@@ -643,14 +690,20 @@ impl<'a> Ensemble<'a> {
         Ok(())
     }
 
-    /// u = u* − K̂⁻¹ B f for every member, column by column in DOF order: each column of the
-    /// cache is applied once to all members that use it (k contiguous values per row when most
-    /// do). A member's entries see the same operations in the same order whatever the others do.
+    /// u = u* − K̂⁻¹ B f for every member. Each member's correction δ = Σ_d s_d K̂⁻¹e_d is summed
+    /// from zero over its columns in DOF order, then subtracted: per entry always the same
+    /// operations in the same order (a column a member does not use adds an exact zero), so the
+    /// result does not depend on the other members. When every member uses the same columns
+    /// (same speed and train), δ is summed k-wide for all at once; otherwise each member sums
+    /// into a contiguous buffer and subtracts it from its strided slot once.
+    #[inline(never)]
     fn correct(&mut self, k: usize) {
         self.used.clear();
         self.users.clear();
         self.coef.clear();
-        let (slot_of_dof, used, coef, users) = (&mut self.slot_of_dof, &mut self.used, &mut self.coef, &mut self.users);
+        for c in self.member_cols.iter_mut() { c.clear(); }
+        self.member_cols.resize_with(k, Vec::new);
+        let (slot_of_dof, used, coef, users, member_cols) = (&mut self.slot_of_dof, &mut self.used, &mut self.coef, &mut self.users, &mut self.member_cols);
         for (m, s) in self.members.iter().enumerate() {
             s.for_each_correction(|d, sc| {
                 let slot = if slot_of_dof[d] == usize::MAX {
@@ -661,33 +714,58 @@ impl<'a> Ensemble<'a> {
                     users.push((0, usize::MAX));
                     sl
                 } else { slot_of_dof[d] };
-                // users: (count, last member counted)
-                if users[slot].1 != m { users[slot] = (users[slot].0 + 1, m); }
+                // users: (count, last member counted); members come in order, so a new last
+                // member is this member's first use of the column.
+                if users[slot].1 != m { users[slot] = (users[slot].0 + 1, m); member_cols[m].push((d, slot)); }
                 coef[slot * k + m] += sc;
             });
         }
-        used.sort_unstable();
+        for &(d, _) in used.iter() { slot_of_dof[d] = usize::MAX; }
+        if used.is_empty() { return; }
+        let cache = &self.shared.cache;
         let rhs = &mut self.rhs;
-        for &(d, slot) in used.iter() {
-            slot_of_dof[d] = usize::MAX;
-            let col = self.shared.cache.get(d);
-            let cf = &coef[slot * k..(slot + 1) * k];
-            let (lo, len) = (col.lo, col.val.len());
-            if k == 1 {
-                let s = cf[0];
-                for (r, x) in rhs[lo..lo + len].iter_mut().zip(&col.val) { *r -= s * x; }
-            } else if 4 * users[slot].0 >= k {
-                for (row, x) in rhs[lo * k..(lo + len) * k].chunks_exact_mut(k).zip(&col.val) {
-                    for (r, s) in row.iter_mut().zip(cf) { *r -= s * x; }
+        let delta = &mut self.delta;
+        if users.iter().all(|u| u.0 == k) {
+            used.sort_unstable();
+            let lo = used.iter().map(|&(d, _)| cache.get(d).lo).min().unwrap_or(0);
+            let hi = used.iter().map(|&(d, _)| { let c = cache.get(d); c.lo + c.val.len() }).max().unwrap_or(0);
+            delta.clear();
+            delta.resize((hi - lo) * k, 0.0);
+            for &(d, slot) in used.iter() {
+                let col = cache.get(d);
+                let cf = &coef[slot * k..(slot + 1) * k];
+                let o = col.lo - lo;
+                if k == 1 {
+                    let s = cf[0];
+                    for (r, x) in delta[o..o + col.val.len()].iter_mut().zip(&col.val) { *r += s * x; }
+                } else {
+                    for (row, x) in delta[o * k..(o + col.val.len()) * k].chunks_exact_mut(k).zip(&col.val) {
+                        for (r, s) in row.iter_mut().zip(cf) { *r += s * x; }
+                    }
                 }
-            } else {
-                for (m, &s) in cf.iter().enumerate() {
-                    if s == 0.0 { continue; }
-                    for (r, x) in rhs[lo * k + m..].iter_mut().step_by(k).zip(&col.val) { *r -= s * x; }
+            }
+            for (r, d) in rhs[lo * k..hi * k].iter_mut().zip(delta.iter()) { *r -= d; }
+        } else {
+            for (m, cols) in member_cols.iter_mut().enumerate() {
+                if cols.is_empty() { continue; }
+                cols.sort_unstable();
+                let lo = cols.iter().map(|&(d, _)| cache.get(d).lo).min().unwrap_or(0);
+                let hi = cols.iter().map(|&(d, _)| { let c = cache.get(d); c.lo + c.val.len() }).max().unwrap_or(0);
+                delta.clear();
+                delta.resize(hi - lo, 0.0);
+                for &(d, slot) in cols.iter() {
+                    let col = cache.get(d);
+                    let s = coef[slot * k + m];
+                    let o = col.lo - lo;
+                    for (r, x) in delta[o..o + col.val.len()].iter_mut().zip(&col.val) { *r += s * x; }
                 }
+                for (r, d) in rhs[lo * k + m..].iter_mut().step_by(k).zip(delta.iter()) { *r -= d; }
             }
         }
     }
+
+
+
 }
 
 /// Run one model alone: the one-member ensemble.
