@@ -80,29 +80,15 @@ impl Cholesky {
         let (w, acc) = (&mut self.work[..n * k], &mut self.acc[..k]);
         permute_rows(w, x, &self.fwd, k);
         let (cp, ri, lv) = (&self.col_ptr, &self.row_idx, &self.values);
-        // L y = b: column j scales row j, then updates the rows below it.
-        for j in 0..n {
-            let (p0, p1) = (cp[j], cp[j + 1]);
-            let d = lv[p0].recip();
-            let (head, tail) = w.split_at_mut((j + 1) * k);
-            let xj = &mut head[j * k..];
-            for v in xj.iter_mut() { *v = *v * d; }
-            for p in p0 + 1..p1 {
-                let (i, l) = (ri[p] - j - 1, lv[p]);
-                for (a, b) in tail[i * k..(i + 1) * k].iter_mut().zip(xj.iter()) { *a -= l * *b; }
-            }
-        }
-        // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
-        for j in (0..n).rev() {
-            let (p0, p1) = (cp[j], cp[j + 1]);
-            acc.iter_mut().for_each(|a| *a = 0.0);
-            let (head, tail) = w.split_at_mut((j + 1) * k);
-            for p in (p0 + 1..p1).rev() {
-                let (i, l) = (ri[p] - j - 1, lv[p]);
-                for (a, b) in acc.iter_mut().zip(&tail[i * k..(i + 1) * k]) { *a += l * *b; }
-            }
-            let d = lv[p0].recip();
-            for (v, a) in head[j * k..].iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+        // Fixed widths for the usual k let the compiler keep a row in registers; the same
+        // operations per column either way.
+        match k {
+            2 => substitute::<2>(cp, ri, lv, w),
+            4 => substitute::<4>(cp, ri, lv, w),
+            8 => substitute::<8>(cp, ri, lv, w),
+            16 => substitute::<16>(cp, ri, lv, w),
+            32 => substitute::<32>(cp, ri, lv, w),
+            _ => substitute_dyn(cp, ri, lv, w, acc, k),
         }
         permute_rows(x, w, &self.inv, k);
     }
@@ -117,6 +103,69 @@ impl Cholesky {
     pub fn n(&self) -> usize { self.n }
     /// Non-zeros of the factor L.
     pub fn factor_nnz(&self) -> usize { self.values.len() }
+}
+
+/// L Lᵀ x = b for k = W interleaved right-hand sides (see `Cholesky::solve_many_in_place`).
+fn substitute<const W: usize>(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64]) {
+    let n = cp.len() - 1;
+    let row = |w: &[f64], i: usize| -> [f64; W] { w[i * W..(i + 1) * W].try_into().expect("row of W values") };
+    // L y = b: column j scales row j, then updates the rows below it.
+    for j in 0..n {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let d = lv[p0].recip();
+        let mut xj = row(w, j);
+        for v in xj.iter_mut() { *v = *v * d; }
+        w[j * W..(j + 1) * W].copy_from_slice(&xj);
+        for p in p0 + 1..p1 {
+            let (i, l) = (ri[p], lv[p]);
+            let mut xi = row(w, i);
+            for (a, b) in xi.iter_mut().zip(xj.iter()) { *a -= l * *b; }
+            w[i * W..(i + 1) * W].copy_from_slice(&xi);
+        }
+    }
+    // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
+    for j in (0..n).rev() {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let mut acc = [0.0f64; W];
+        for p in (p0 + 1..p1).rev() {
+            let (i, l) = (ri[p], lv[p]);
+            let xi = row(w, i);
+            for (a, b) in acc.iter_mut().zip(xi.iter()) { *a += l * *b; }
+        }
+        let d = lv[p0].recip();
+        let mut xj = row(w, j);
+        for (v, a) in xj.iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+        w[j * W..(j + 1) * W].copy_from_slice(&xj);
+    }
+}
+
+/// `substitute` for any k.
+fn substitute_dyn(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64], acc: &mut [f64], k: usize) {
+    let n = cp.len() - 1;
+    // L y = b: column j scales row j, then updates the rows below it.
+    for j in 0..n {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let d = lv[p0].recip();
+        let (head, tail) = w.split_at_mut((j + 1) * k);
+        let xj = &mut head[j * k..];
+        for v in xj.iter_mut() { *v = *v * d; }
+        for p in p0 + 1..p1 {
+            let (i, l) = (ri[p] - j - 1, lv[p]);
+            for (a, b) in tail[i * k..(i + 1) * k].iter_mut().zip(xj.iter()) { *a -= l * *b; }
+        }
+    }
+    // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
+    for j in (0..n).rev() {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        acc.iter_mut().for_each(|a| *a = 0.0);
+        let (head, tail) = w.split_at_mut((j + 1) * k);
+        for p in (p0 + 1..p1).rev() {
+            let (i, l) = (ri[p] - j - 1, lv[p]);
+            for (a, b) in acc.iter_mut().zip(&tail[i * k..(i + 1) * k]) { *a += l * *b; }
+        }
+        let d = lv[p0].recip();
+        for (v, a) in head[j * k..].iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+    }
 }
 
 /// dst row i ← src row p[i] (rows of k values). Fixed-width copies for the common k: a

@@ -517,6 +517,25 @@ impl<'a> Stepper<'a> {
     }
 }
 
+/// rows[r·k + m] += cf[m] · val[r] (k = cf.len()), with fixed widths for the usual k.
+fn add_scaled_rows(rows: &mut [f64], cf: &[f64], val: &[f64]) {
+    fn fixed<const W: usize>(rows: &mut [f64], cf: &[f64], val: &[f64]) {
+        let cf: &[f64; W] = cf.try_into().expect("W coefficients");
+        for (row, x) in rows.chunks_exact_mut(W).zip(val) {
+            let row: &mut [f64; W] = row.try_into().expect("row of W values");
+            for (r, s) in row.iter_mut().zip(cf) { *r += s * x; }
+        }
+    }
+    match cf.len() {
+        2 => fixed::<2>(rows, cf, val),
+        4 => fixed::<4>(rows, cf, val),
+        8 => fixed::<8>(rows, cf, val),
+        16 => fixed::<16>(rows, cf, val),
+        32 => fixed::<32>(rows, cf, val),
+        k => for (row, x) in rows.chunks_exact_mut(k).zip(val) { for (r, s) in row.iter_mut().zip(cf) { *r += s * x; } },
+    }
+}
+
 /// Remove slot m from an interleaved n × k array (a member finished).
 fn remove_slot(x: &mut Vec<f64>, k: usize, m: usize) {
     let n = x.len() / k;
@@ -739,9 +758,7 @@ impl<'a> Ensemble<'a> {
                     let s = cf[0];
                     for (r, x) in delta[o..o + col.val.len()].iter_mut().zip(&col.val) { *r += s * x; }
                 } else {
-                    for (row, x) in delta[o * k..(o + col.val.len()) * k].chunks_exact_mut(k).zip(&col.val) {
-                        for (r, s) in row.iter_mut().zip(cf) { *r += s * x; }
-                    }
+                    add_scaled_rows(&mut delta[o * k..(o + col.val.len()) * k], cf, &col.val);
                 }
             }
             for (r, d) in rhs[lo * k..hi * k].iter_mut().zip(delta.iter()) { *r -= d; }
