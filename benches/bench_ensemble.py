@@ -10,6 +10,12 @@ speed: every member's wheels sit on the same functionals), and a mixed group at 
 
     python benches/bench_ensemble.py            # full
     python benches/bench_ensemble.py --smoke    # short passages, ensembles of 1 and 4 (CI)
+    python benches/bench_ensemble.py --single-vs DIR   # the seed case alone, this build vs the
+                                                       # ttbi package under DIR (e.g. main's)
+
+The single-run path cannot be timed against the old stepper in one process (the split replaced
+it): ``--single-vs`` runs the seed case at 80 km/h in fresh processes of both builds, alternated,
+and prints the best stepping time of each.
 """
 import json
 import os
@@ -41,9 +47,12 @@ def ensemble(kind, k, smoke):
 
 def peak_mb_of(kind, k, smoke):
     """Peak RSS (MB) of a fresh process that builds and runs only this ensemble."""
-    code = ("import resource, sys, warnings; sys.path.insert(0, %r); import bench_ensemble as b, ttbi; "
+    # VmHWM, not ru_maxrss: Linux keeps ru_maxrss across fork + exec, so a child would report
+    # at least this (large) process's resident size.
+    code = ("import sys, warnings; sys.path.insert(0, %r); import bench_ensemble as b, ttbi; "
             "warnings.simplefilter('ignore'); ttbi.simulate_many(b.ensemble(%r, %d, %r)); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)") % (os.path.dirname(os.path.abspath(__file__)), kind, k, smoke)
+            "print([int(l.split()[1]) / 1024 for l in open('/proc/self/status') if l.startswith('VmHWM:')][0])"
+            ) % (os.path.dirname(os.path.abspath(__file__)), kind, k, smoke)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
@@ -51,7 +60,7 @@ def peak_mb_of(kind, k, smoke):
 def main(smoke):
     sizes = (1, 4) if smoke else (1, 4, 8, 16, 32)
     reps = 1 if smoke else 2
-    print(f"{'ensemble':<24} {'k':>3} {'steps':>7} {'alone s':>8} {'ensemble s':>10} {'alone p/cs':>10} {'ens p/cs':>9} {'gain':>6} {'peak MB':>8}")
+    print(f"{'ensemble':<24} {'k':>3} {'groups':>6} {'steps':>7} {'alone s':>8} {'ensemble s':>10} {'alone p/cs':>10} {'ens p/cs':>9} {'gain':>6} {'peak MB':>8}")
     for kind in ("seed", "mixed"):
         for k in sizes:
             cases = ensemble(kind, k, smoke)
@@ -63,18 +72,44 @@ def main(smoke):
                 t0 = time.process_time()
                 many = ttbi.simulate_many(cases)
                 best_ens = min(best_ens, time.process_time() - t0)
-            assert [r.info["ensemble_size"] for r in many] == [k] * k
+            groups = sorted({r.info["ensemble_size"] for r in many})
+            gs = f"{k // groups[0]}x{groups[0]}" if len(groups) == 1 else "+".join(map(str, groups))
             assert all(np.array_equal(a.contact_force, b.contact_force) for a, b in zip(alone, many))
             steps = sum(r.n_steps for r in many)
-            peak = peak_mb_of(kind, k, smoke) if (k == 16 or smoke) else float("nan")
+            peak = peak_mb_of(kind, k, smoke)
             name = "seed 80 km/h, seeds" if kind == "seed" else "mixed 35-80 km/h"
-            print(f"{name:<24} {k:>3} {steps:>7} {best_alone:>8.2f} {best_ens:>10.2f} {k / best_alone:>10.2f} {k / best_ens:>9.2f} "
+            print(f"{name:<24} {k:>3} {gs:>6} {steps:>7} {best_alone:>8.2f} {best_ens:>10.2f} {k / best_alone:>10.2f} {k / best_ens:>9.2f} "
                   f"{best_alone / best_ens:>5.2f}x {peak:>8.0f}")
     print("(p/cs = passages per core-second: process CPU time, best of %d; alone = the same passages one by one "
-          "through ttbi.simulate in this process)" % reps)
+          "through ttbi.simulate in this process; groups = lockstep group sizes; peak MB = VmHWM of a fresh process "
+          "running only the ensemble, results included)" % reps)
     if smoke:
         print("(smoke run: shortened passages)")
 
 
+def single_vs(other_dir, reps=5):
+    """Best ``info['stepping_s']`` and whole-call wall time of the seed case at 80 km/h in fresh
+    processes of this build and of the ttbi package under ``other_dir``, alternated."""
+    here = os.path.dirname(os.path.dirname(ttbi.__file__))
+    code = ("import json, time, warnings, ttbi; warnings.simplefilter('ignore'); "
+            "c = ttbi.Case(irregularity=ttbi.Irregularity(type='fra', fra_class=6, seed=1, dx_m=0.1)).with_speed_kmh(80.0); "
+            "s = json.dumps(ttbi.build_spec(c)); ttbi._core.simulate(s, False, None); t0 = time.perf_counter(); "
+            "r = ttbi._core.simulate(s, False, None); print(r['info']['stepping_s'], time.perf_counter() - t0, ttbi.__file__)")
+    best = {}
+    for _ in range(reps):
+        for name, path in (("this build", here), ("other", other_dir)):
+            env = dict(os.environ, PYTHONPATH=path)
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout.split()
+            step_s, wall = float(out[0]), float(out[1])
+            b = best.setdefault(name, [float("inf"), float("inf"), out[2]])
+            b[0], b[1] = min(b[0], step_s), min(b[1], wall)
+    for name, (step_s, wall, where) in best.items():
+        print(f"{name:<11} stepping {step_s:.3f} s, whole core call {wall:.3f} s  ({where})")
+    print(f"ratio this/other: stepping {best['this build'][0] / best['other'][0]:.3f}, call {best['this build'][1] / best['other'][1]:.3f} (best of {reps})")
+
+
 if __name__ == "__main__":
-    main("--smoke" in sys.argv)
+    if "--single-vs" in sys.argv:
+        single_vs(sys.argv[sys.argv.index("--single-vs") + 1])
+    else:
+        main("--smoke" in sys.argv)

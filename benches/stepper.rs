@@ -3,6 +3,11 @@
 //! with the same faer solver), the ratio to the limit n_steps × one solve with the stored
 //! factor, steps per second and peak resident memory.
 //!
+//! Then the ensemble table (issue 11): lockstep ensembles of 1, 4, 8, 16, 32 seed passages at
+//! 80 km/h (members differ by their irregularity: the seed-1 FRA class 6 profile shifted by
+//! 37 samples per member) and of 35–80 km/h, against the same passages run one by one in this
+//! process: passages per core-second (process CPU time) and the gain.
+//!
 //!     cargo bench --bench stepper            # full run
 //!     cargo test --bench stepper             # smoke run (each case a few steps)
 use std::time::{Duration, Instant};
@@ -10,16 +15,64 @@ use std::time::{Duration, Instant};
 use criterion::Criterion;
 
 use _core::baseline::{rebuild_step_seconds, solve_seconds};
-use _core::stepper::run;
+use _core::stepper::{run, run_ensemble};
 use _core::{Model, ModelSpec};
 
 const CASES: &[&str] = &["seed_35", "seed_80", "viaduct_10x30_8cars_300", "scaling_1_decks", "scaling_2_decks", "scaling_4_decks",
                           "scaling_2_cars", "scaling_8_cars"];
 
-fn load(name: &str) -> Model {
+fn load_spec(name: &str) -> ModelSpec {
     let path = format!("{}/benches/fixtures/{name}.json", env!("CARGO_MANIFEST_DIR"));
     let json = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}; run python benches/make_fixtures.py"));
-    Model::build(ModelSpec::from_json(&json).unwrap()).unwrap()
+    ModelSpec::from_json(&json).unwrap()
+}
+
+fn load(name: &str) -> Model { Model::build(load_spec(name)).unwrap() }
+
+/// Process CPU time (s): user + system, from /proc/self/stat (clock ticks of 10 ms).
+fn cpu_s() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let t = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (t(11) + t(12)) / 100.0
+}
+
+/// k members of the seed ensemble at 80 km/h (profiles shifted) or at 35–80 km/h.
+fn members(k: usize, mixed: bool) -> Vec<Model> {
+    let base = load_spec("seed_80");
+    (0..k).map(|m| {
+        let mut s = base.clone();
+        let r = &mut s.irregularity.r_m;
+        let len = r.len();
+        if len > 0 { r.rotate_left((37 * m) % len); }
+        if mixed { s.speed_mps = (35.0 + 45.0 * if k > 1 { m as f64 / (k - 1) as f64 } else { 0.5 }) / 3.6; }
+        Model::build(s).unwrap()
+    }).collect()
+}
+
+fn ensemble_table(full: bool) {
+    println!("\n{:<22} {:>3} {:>8} {:>9} {:>11} {:>11} {:>9} {:>7}", "ensemble", "k", "steps", "alone s", "ensemble s", "alone p/cs", "ens p/cs", "gain");
+    let sizes: &[usize] = if full { &[1, 4, 8, 16, 32] } else { &[1, 4] };
+    for mixed in [false, true] {
+        for &k in sizes {
+            let ms = members(k, mixed);
+            let refs: Vec<&Model> = ms.iter().collect();
+            let limit = if full { usize::MAX } else { 256 * k };
+            let (mut alone, mut ens) = (f64::INFINITY, f64::INFINITY);
+            for _ in 0..if full { 2 } else { 1 } {
+                let t0 = cpu_s();
+                for m in &ms { run(m, false, &mut |s, _| s < limit / k).ok(); }
+                alone = alone.min(cpu_s() - t0);
+                let t0 = cpu_s();
+                run_ensemble(&refs, false, &mut |s, _| s < limit).ok();
+                ens = ens.min(cpu_s() - t0);
+            }
+            let steps: usize = ms.iter().map(|m| m.n_steps).sum();
+            let name = if mixed { "mixed 35-80 km/h" } else { "seed 80 km/h" };
+            println!("{:<22} {:>3} {:>8} {:>9.2} {:>11.2} {:>11.2} {:>9.2} {:>6.2}x", name, k, steps, alone, ens, k as f64 / alone, k as f64 / ens, alone / ens);
+        }
+    }
+    if !full { println!("(smoke run: 256 steps per member; CPU time has 10 ms resolution)"); }
 }
 
 fn peak_rss_mb() -> f64 {
@@ -60,4 +113,5 @@ fn main() {
                  1.0 / per_step, per_step / solve_s, base_step_s / per_step, peak_rss_mb(), per_step / model.n_dof() as f64 * 1e9);
     }
     if !full { println!("(smoke run: 256 steps per case; `cargo bench --bench stepper` for the figures)"); }
+    ensemble_table(full);
 }

@@ -116,8 +116,9 @@ impl NewmarkRhs {
         nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
         let mut m0 = 0;
         while m0 < k {
-            // Blocks of 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
+            // Blocks of 16, 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
             match k - m0 {
+                r if r >= 16 => { self.gather::<16>(k, m0, y); m0 += 16; }
                 r if r >= 8 => { self.gather::<8>(k, m0, y); m0 += 8; }
                 r if r >= 4 => { self.gather::<4>(k, m0, y); m0 += 4; }
                 r if r >= 2 => { self.gather::<2>(k, m0, y); m0 += 2; }

@@ -603,8 +603,11 @@ pub fn infrastructure_key(m: &Model) -> u64 {
     h.finish()
 }
 
-/// The largest ensemble stepped in lockstep (BENCHMARKS.md: the gain per member has saturated).
-pub const MAX_ENSEMBLE: usize = 32;
+/// The largest ensemble stepped in lockstep; larger sets of runs on one infrastructure are
+/// stepped as several groups. Measured (BENCHMARKS.md, Ensembles): the gain peaks near 8
+/// members and falls beyond, once the interleaved states (≈ 8 arrays of n × k values: 1.4 MB
+/// at k = 8 on the seed model) outgrow the core's L2 cache.
+pub const MAX_ENSEMBLE: usize = 8;
 
 /// A failure of one member: its index among the models, and the error.
 pub type MemberError = (usize, TtbiError);
