@@ -114,6 +114,7 @@ impl NewmarkRhs {
         self.q1.resize(n * k, 0.0);
         self.q2.resize(n * k, 0.0);
         nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
+        if k == 1 { self.gather_one(y); return; }
         let mut m0 = 0;
         while m0 < k {
             // Blocks of 16, 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
@@ -123,6 +124,23 @@ impl NewmarkRhs {
                 r if r >= 4 => { self.gather::<4>(k, m0, y); m0 += 4; }
                 r if r >= 2 => { self.gather::<2>(k, m0, y); m0 += 2; }
                 _ => { self.gather::<1>(k, m0, y); m0 += 1; }
+            }
+        }
+    }
+
+    /// `gather` for a run alone (k = 1, the same sums), without the interleaving arithmetic.
+    fn gather_one(&self, y: &mut [f64]) {
+        let (q1, q2) = (&self.q1, &self.q2);
+        // SAFETY: as in `gather` with k = 1: every column index is < n = q1.len() = q2.len() = y.len().
+        unsafe {
+            for i in 0..self.n {
+                let (s, e) = (*self.row_ptr.get_unchecked(i), *self.row_ptr.get_unchecked(i + 1));
+                let mut acc = 0.0;
+                for p in s..e {
+                    let j = *self.col_idx.get_unchecked(p);
+                    acc += self.m.get_unchecked(p) * q1.get_unchecked(j) + self.c.get_unchecked(p) * q2.get_unchecked(j);
+                }
+                *y.get_unchecked_mut(i) = acc;
             }
         }
     }
