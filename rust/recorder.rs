@@ -101,3 +101,22 @@ impl Records {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn record_buffers_too_large_are_an_error_not_an_abort() {
+        // A size overflow (n_rec × values per record beyond usize) and an allocation the
+        // address space cannot hold (2^40 records × 16 wheels × 8 B = 128 TiB) both come back
+        // as an InvalidInput naming the fix; a normal size reserves exactly.
+        let mut r = Records::default();
+        assert!(matches!(r.reserve(usize::MAX / 2, 16, 3, 40, 0), Err(TtbiError::InvalidInput(m)) if m.contains("record_every")));
+        let mut r = Records::default();
+        assert!(matches!(r.reserve(1 << 40, 16, 3, 40, 0), Err(TtbiError::InvalidInput(_))));
+        let mut r = Records::default();
+        r.reserve(100, 16, 3, 40, 2778).unwrap();
+        assert!(r.contact_force.capacity() >= 1600 && r.full_u.capacity() >= 277_800);
+    }
+}

@@ -156,3 +156,12 @@ def test_a_diverging_state_stops_the_run_with_a_cause(law, height):
         msg = str(e.value)
         assert "internal error" not in msg
         assert "step" in msg and "wheelset" in msg and "likely cause" in msg, msg
+
+
+def test_an_exception_in_progress_stops_the_ensemble():
+    # As for simulate: the callback's exception (here the KeyboardInterrupt Ctrl-C raises)
+    # stops the lockstep run and comes back as itself.
+    def stop(done, total):
+        raise KeyboardInterrupt("user stop")
+    with pytest.raises(KeyboardInterrupt, match="user stop"):
+        ttbi.simulate_many(mixed_cases()[:2], progress=stop)
