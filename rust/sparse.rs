@@ -2,9 +2,15 @@
 //! sparse banded matrices faer's supernodal mode was 4× slower per solve; a hand-written
 //! substitution over faer's factor ran half the instructions but no faster: the solve is
 //! latency-bound — BENCHMARKS.md). The workspace is preallocated: solves allocate nothing.
+//!
+//! `solve_many_in_place` solves k right-hand sides stored interleaved (row-major n × k, entry
+//! (i, m) at i·k + m) in one walk over the factor: the k values of a row are contiguous, so the
+//! pattern's dependent loads are paid once for all k (the ensemble stepper's solve). Each
+//! column sees exactly the operations of faer's one-column substitution in the same order, so
+//! its result is bit-identical to `solve_in_place` (tested below).
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut, Par, Side};
@@ -16,6 +22,15 @@ pub struct Cholesky {
     values: Vec<f64>,
     buffer: MemBuffer,
     n: usize,
+    /// The simplicial factor L by columns (diagonal first in each column) and the fill-reducing
+    /// permutation, for the multi-RHS substitution.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    /// n × k work space of the multi-RHS solve (grown on demand).
+    work: Vec<f64>,
+    acc: Vec<f64>,
 }
 
 impl Cholesky {
@@ -36,7 +51,46 @@ impl Cholesky {
             .factorize_numeric_llt(&mut values, a.as_ref(), Side::Lower, LltRegularization::default(), par, MemStack::new(&mut fbuf), Default::default())
             .map_err(|_| TtbiError::Factorization(format!("{what} is not positive definite: check that every deck is supported and every stiffness is positive")))?;
         let buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
-        Ok(Cholesky { symbolic, values, buffer, n })
+        let (col_ptr, row_idx) = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => (s.col_ptr().to_vec(), s.row_idx().to_vec()),
+            SymbolicCholeskyRaw::Supernodal(_) => return Err(TtbiError::Factorization(format!("{what}: expected a simplicial factor"))),
+        };
+        let (fwd, inv) = match symbolic.perm() {
+            Some(p) => (p.arrays().0.to_vec(), p.arrays().1.to_vec()),
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // The substitution below relies on: the diagonal first in each column, every other row
+        // index below it and < n.
+        let ok = col_ptr.len() == n + 1 && col_ptr[n] == values.len() && (0..n).all(|j| {
+            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
+            a < b && row_idx[a] == j && row_idx[a + 1..b].iter().all(|&i| i > j && i < n)
+        });
+        if !ok { return Err(TtbiError::Factorization(format!("{what}: unexpected factor layout"))); }
+        Ok(Cholesky { symbolic, values, buffer, n, col_ptr, row_idx, fwd, inv, work: Vec::new(), acc: Vec::new() })
+    }
+
+    /// X ← A⁻¹ X for k right-hand sides interleaved in `x` (entry (i, m) at i·k + m).
+    /// Per column: the operations of faer's simplicial LLᵀ solve, in its order.
+    pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) {
+        let n = self.n;
+        assert_eq!(x.len(), n * k, "right-hand sides: n × k");
+        if k == 0 { return; }
+        self.work.resize(n * k, 0.0);
+        self.acc.resize(k, 0.0);
+        let (w, acc) = (&mut self.work[..n * k], &mut self.acc[..k]);
+        permute_rows(w, x, &self.fwd, k);
+        let (cp, ri, lv) = (&self.col_ptr, &self.row_idx, &self.values);
+        // Fixed widths for the usual k let the compiler keep a row in registers; the same
+        // operations per column either way.
+        match k {
+            2 => substitute::<2>(cp, ri, lv, w),
+            4 => substitute::<4>(cp, ri, lv, w),
+            8 => substitute::<8>(cp, ri, lv, w),
+            16 => substitute::<16>(cp, ri, lv, w),
+            32 => substitute::<32>(cp, ri, lv, w),
+            _ => substitute_dyn(cp, ri, lv, w, acc, k),
+        }
+        permute_rows(x, w, &self.inv, k);
     }
 
     /// x ← A⁻¹ x
@@ -49,6 +103,90 @@ impl Cholesky {
     pub fn n(&self) -> usize { self.n }
     /// Non-zeros of the factor L.
     pub fn factor_nnz(&self) -> usize { self.values.len() }
+}
+
+/// L Lᵀ x = b for k = W interleaved right-hand sides (see `Cholesky::solve_many_in_place`).
+fn substitute<const W: usize>(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64]) {
+    let n = cp.len() - 1;
+    let row = |w: &[f64], i: usize| -> [f64; W] { w[i * W..(i + 1) * W].try_into().expect("row of W values") };
+    // L y = b: column j scales row j, then updates the rows below it.
+    for j in 0..n {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let d = lv[p0].recip();
+        let mut xj = row(w, j);
+        for v in xj.iter_mut() { *v = *v * d; }
+        w[j * W..(j + 1) * W].copy_from_slice(&xj);
+        for p in p0 + 1..p1 {
+            let (i, l) = (ri[p], lv[p]);
+            let mut xi = row(w, i);
+            for (a, b) in xi.iter_mut().zip(xj.iter()) { *a -= l * *b; }
+            w[i * W..(i + 1) * W].copy_from_slice(&xi);
+        }
+    }
+    // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
+    for j in (0..n).rev() {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let mut acc = [0.0f64; W];
+        for p in (p0 + 1..p1).rev() {
+            let (i, l) = (ri[p], lv[p]);
+            let xi = row(w, i);
+            for (a, b) in acc.iter_mut().zip(xi.iter()) { *a += l * *b; }
+        }
+        let d = lv[p0].recip();
+        let mut xj = row(w, j);
+        for (v, a) in xj.iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+        w[j * W..(j + 1) * W].copy_from_slice(&xj);
+    }
+}
+
+/// `substitute` for any k.
+fn substitute_dyn(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64], acc: &mut [f64], k: usize) {
+    let n = cp.len() - 1;
+    // L y = b: column j scales row j, then updates the rows below it.
+    for j in 0..n {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        let d = lv[p0].recip();
+        let (head, tail) = w.split_at_mut((j + 1) * k);
+        let xj = &mut head[j * k..];
+        for v in xj.iter_mut() { *v = *v * d; }
+        for p in p0 + 1..p1 {
+            let (i, l) = (ri[p] - j - 1, lv[p]);
+            for (a, b) in tail[i * k..(i + 1) * k].iter_mut().zip(xj.iter()) { *a -= l * *b; }
+        }
+    }
+    // Lᵀ x = y: row j gathers the rows below it (in reverse storage order), then scales.
+    for j in (0..n).rev() {
+        let (p0, p1) = (cp[j], cp[j + 1]);
+        acc.iter_mut().for_each(|a| *a = 0.0);
+        let (head, tail) = w.split_at_mut((j + 1) * k);
+        for p in (p0 + 1..p1).rev() {
+            let (i, l) = (ri[p] - j - 1, lv[p]);
+            for (a, b) in acc.iter_mut().zip(&tail[i * k..(i + 1) * k]) { *a += l * *b; }
+        }
+        let d = lv[p0].recip();
+        for (v, a) in head[j * k..].iter_mut().zip(acc.iter()) { *v = (*v - *a) * d; }
+    }
+}
+
+/// dst row i ← src row p[i] (rows of k values). Fixed-width copies for the common k: a
+/// slice copy of a runtime length is a memmove call per row, measurable at n calls per solve.
+fn permute_rows(dst: &mut [f64], src: &[f64], p: &[usize], k: usize) {
+    fn fixed<const W: usize>(dst: &mut [f64], src: &[f64], p: &[usize]) {
+        for (d, &f) in dst.chunks_exact_mut(W).zip(p) {
+            let s: &[f64; W] = src[f * W..(f + 1) * W].try_into().expect("row of W values");
+            let d: &mut [f64; W] = d.try_into().expect("row of W values");
+            *d = *s;
+        }
+    }
+    match k {
+        1 => fixed::<1>(dst, src, p),
+        2 => fixed::<2>(dst, src, p),
+        4 => fixed::<4>(dst, src, p),
+        8 => fixed::<8>(dst, src, p),
+        16 => fixed::<16>(dst, src, p),
+        32 => fixed::<32>(dst, src, p),
+        _ => for (i, &f) in p.iter().enumerate() { dst[i * k..(i + 1) * k].copy_from_slice(&src[f * k..(f + 1) * k]); },
+    }
 }
 
 #[cfg(test)]
@@ -74,7 +212,53 @@ mod tests {
             if i + 1 < n { r -= x[i + 1]; }
             assert!((r - b[i]).abs() < 1e-12);
         }
+        // The interleaved multi-RHS solve gives every column bit for bit what faer's one-column
+        // solve gives (same operations, same order), for any k.
+        for k in [1usize, 2, 3, 5, 8, 17] {
+            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 7 + m * 3) as f64).cos() * (m + 1) as f64).collect()).collect();
+            let mut xs = vec![0.0; n * k];
+            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
+            ch.solve_many_in_place(&mut xs, k);
+            for m in 0..k {
+                let mut c = cols[m].clone();
+                ch.solve_in_place(&mut c);
+                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+            }
+        }
         let bad = vec![(0, 0, -1.0)];
         assert!(Cholesky::factor(1, &bad, "bad").is_err());
+    }
+}
+
+#[cfg(test)]
+mod multi_rhs_tests {
+    use super::*;
+
+    #[test]
+    fn multi_rhs_solve_is_bitwise_the_one_column_solve_on_a_filled_factor() {
+        // A scrambled 12 × 12 grid Laplacian (+0.1 I): AMD permutes it and the factor fills in,
+        // so permutation, several entries per column and both sweeps are exercised.
+        let (g, n) = (12usize, 144usize);
+        let id = |r: usize, c: usize| (r * g + c) * 37 % n; // 37 is coprime to 144: a permutation
+        let mut t = Vec::new();
+        for r in 0..g { for c in 0..g {
+            let i = id(r, c);
+            t.push((i, i, 4.1));
+            if r + 1 < g { let j = id(r + 1, c); t.push((i, j, -1.0)); t.push((j, i, -1.0)); }
+            if c + 1 < g { let j = id(r, c + 1); t.push((i, j, -1.0)); t.push((j, i, -1.0)); }
+        } }
+        let mut ch = Cholesky::factor(n, &t, "grid").unwrap();
+        assert!(ch.factor_nnz() > 2 * n, "fill-in expected");
+        for k in [1usize, 4, 7, 16] {
+            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 13 + m * 5) as f64 * 0.37).sin()).collect()).collect();
+            let mut xs = vec![0.0; n * k];
+            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
+            ch.solve_many_in_place(&mut xs, k);
+            for m in 0..k {
+                let mut c = cols[m].clone();
+                ch.solve_in_place(&mut c);
+                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+            }
+        }
     }
 }
