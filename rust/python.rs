@@ -12,12 +12,23 @@ use pyo3::types::PyDict;
 use crate::error::TtbiError;
 use crate::stepper::RunOutput;
 
-fn to_py_err(e: TtbiError) -> PyErr {
-    match e {
-        TtbiError::InvalidInput(m) => PyValueError::new_err(m),
-        TtbiError::Interrupted(m) => PyKeyboardInterrupt::new_err(m),
-        other => PyRuntimeError::new_err(other.to_string()),
-    }
+/// The core's errors as ttbi's own exception types (python/ttbi/errors.py: CaseError is a
+/// ValueError, DivergenceError and FactorizationError are RuntimeErrors), so an error's type
+/// never depends on its message text. Falls back to the base types if ttbi.errors is missing.
+fn to_py_err(e: TtbiError) -> PyErr { to_py_err_in(e, "") }
+
+/// As `to_py_err`, the message prefixed by `prefix` (e.g. "case 3: ").
+fn to_py_err_in(e: TtbiError, prefix: &str) -> PyErr {
+    let (kind, msg, fallback): (&str, String, fn(String) -> PyErr) = match e {
+        TtbiError::InvalidInput(m) => ("CaseError", format!("{prefix}{m}"), |m| PyValueError::new_err(m)),
+        TtbiError::Interrupted(m) => return PyKeyboardInterrupt::new_err(m),
+        TtbiError::Divergence(m) => ("DivergenceError", format!("{prefix}divergence: {m}"), |m| PyRuntimeError::new_err(m)),
+        TtbiError::Factorization(m) => ("FactorizationError", format!("{prefix}factorization failed: {m}"), |m| PyRuntimeError::new_err(m)),
+    };
+    Python::attach(|py| {
+        py.import("ttbi.errors").and_then(|m| m.getattr(kind)).and_then(|cls| cls.call1((msg.clone(),)))
+            .map(PyErr::from_value).unwrap_or_else(|_| fallback(msg))
+    })
 }
 
 fn mat<'py>(py: Python<'py>, v: Vec<f64>, rows: usize, cols: usize) -> PyResult<Bound<'py, PyAny>> {
@@ -71,11 +82,7 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
 #[pyo3(signature = (spec_jsons, full_field=false, progress=None))]
 fn simulate_many<'py>(py: Python<'py>, spec_jsons: Vec<String>, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let outs = detached(py, progress, move |cb| crate::simulate_many_json(&spec_jsons, full_field, cb))?;
-    let outs = outs.map_err(|(i, e)| match e {
-        TtbiError::Interrupted(m) => to_py_err(TtbiError::Interrupted(m)),
-        TtbiError::InvalidInput(m) => to_py_err(TtbiError::InvalidInput(format!("case {i}: {m}"))),
-        other => PyRuntimeError::new_err(format!("case {i}: {other}")),
-    })?;
+    let outs = outs.map_err(|(i, e)| to_py_err_in(e, &format!("case {i}: ")))?;
     outs.into_iter().map(|o| output_dict(py, o, full_field)).collect()
 }
 

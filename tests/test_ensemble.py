@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import ttbi
-from ttbi.model import vehicle_length_m
 
 # Short passages keep the test fast: the physics is the same, only the track is shorter.
 SHORT = dict(approach_m=4.0, departure_m=2.0)
@@ -32,8 +31,8 @@ def result_arrays(r):
     b, v = r.bridge, r.vehicle
     return {"t": r.t, "contact_force": r.contact_force, "rail_displacement": r.rail_displacement, "irregularity": r.irregularity,
             "wheel_x": r.wheel_x, "section_displacement": b._d, "section_velocity": b._v, "section_acceleration": b._a,
-            "section_moment": b._m, "section_shear": b._s, "vehicle_displacement": v.displacement,
-            "vehicle_velocity": v.velocity, "vehicle_acceleration": v.acceleration, "static_contact_force": r.static_contact_force}
+            "section_moment": b._m, "section_shear": b._s, "vehicle_displacement": v.displacement(),
+            "vehicle_velocity": v.velocity(), "vehicle_acceleration": v.acceleration(), "static_contact_force": r.static_contact_force}
 
 
 def fra(seed):
@@ -41,12 +40,8 @@ def fra(seed):
 
 
 def extent_m(train):
-    """Distance (m) from the front to the rear axle, from the vehicle definitions."""
-    offs, front = [], 0.0
-    for v in train.resolved_vehicles:
-        offs += [front + o for o in v.axle_offsets_m]
-        front += vehicle_length_m(v)
-    return max(offs) - min(offs)
+    """Distance (m) from the front to the rear axle, as the core resolves the train."""
+    return max(ttbi.resolve(ttbi.Case(train=train))["wheel_offset_m"])
 
 
 def mixed_cases():

@@ -212,14 +212,15 @@ def test_record_every_samples_the_every_step_run_bit_for_bit():
         for name in ("displacement", "velocity", "acceleration"):
             assert np.array_equal(getattr(rk.vehicle, name)(), getattr(r1.vehicle, name)()[::k]), name
         assert np.array_equal(rk.static_contact_force, r1.static_contact_force)
-        # The summary against its definition (docs/model.md §7) applied to the samples.
+        # The summary against its definition (docs/model.md §7): extremes from the samples; loss
+        # of contact counted by the core on every step, so it is the every-step run's exactly.
         sk = rk.summary()
         d, a = r1.bridge.displacement(15.0)[::k], r1.bridge.acceleration(15.0)[::k]
         f = r1.contact_force[::k]
         lost = (f <= 0.0).any(axis=1)
         expected = {"midspan_max_deflection_m": max(0.0, -d.min()), "midspan_max_abs_acceleration_mps2": np.abs(a).max(),
-                    "max_force_N": f.max(), "min_force_N": f.min(), "loss_of_contact": bool(lost.any()),
-                    "loss_time_s": lost[1:].sum() * k * case.solver.dt_s,
+                    "max_force_N": f.max(), "min_force_N": f.min(),
+                    "loss_of_contact": s1["contact"]["loss_of_contact"], "loss_time_s": s1["contact"]["loss_time_s"],
                     "max_abs_body_acceleration_mps2": np.abs(r1.vehicle.body_acceleration[::k]).max()}
         got = {**{q: sk["spans"][0][q] for q in ("midspan_max_deflection_m", "midspan_max_abs_acceleration_mps2")},
                **{q: sk["contact"][q] for q in ("max_force_N", "min_force_N", "loss_of_contact", "loss_time_s")},

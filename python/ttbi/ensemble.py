@@ -15,12 +15,11 @@ import json
 import time
 from typing import Callable, List, Optional, Sequence
 
-import numpy as np
-
 from . import _core
-from .model import Case, CaseError
+from .errors import CaseError, DivergenceError
+from .model import Case
 from .result import Result
-from .simulate import _check_time_step, build_spec
+from .simulate import _core_call, prepare, wrap_result
 
 
 def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, int], None]] = None) -> List[Result]:
@@ -36,14 +35,14 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
     for i, c in enumerate(cases):
         if not isinstance(c, Case):
             raise CaseError(f"simulate_many(cases): case {i}: expected a ttbi.Case, got {type(c).__name__}")
-    specs = []
+    specs, facts = [], []
     for i, c in enumerate(cases):
         try:
-            spec = build_spec(c)
+            spec, f = prepare(c)
         except CaseError as e:
             raise CaseError(f"case {i}: {e}") from None
-        _check_time_step(c, spec)
         specs.append(spec)
+        facts.append(f)
     results: List[Optional[Result]] = [None] * len(cases)
     t0 = time.perf_counter()
     # The core takes one full_field flag per call: cases are run in (at most) two calls.
@@ -58,29 +57,19 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
                 progress(_off + done, _off + total)
         try:
             raws = _core.simulate_many([json.dumps(specs[i]) for i in idx], full, cb)
-        except ValueError as e:
+        except (CaseError, DivergenceError) as e:
             # "case j: ..." names the index within this call: name the caller's index.
             msg = str(e)
             if msg.startswith("case "):
                 j, _, rest = msg[5:].partition(": ")
                 if j.isdigit():
                     msg = f"case {idx[int(j)]}: {rest}"
-            raise CaseError(msg) from None
-        except RuntimeError as e:
-            msg = str(e)
-            if msg.startswith("case "):
-                j, _, rest = msg[5:].partition(": ")
-                if j.isdigit():
-                    raise RuntimeError(f"case {idx[int(j)]}: {rest}") from None
-            raise
+            raise type(e)(msg) from None
         for i, raw in zip(idx, raws):
             results[i] = raw
         offset += sum(int(r["info"]["n_steps"]) for r in raws)
     wall = (time.perf_counter() - t0) / max(len(cases), 1)
     out = []
-    for c, spec, raw in zip(cases, specs, results):
-        # As simulate() wraps its result.
-        raw["profile_x"] = np.asarray(spec["irregularity"]["x_m"])
-        raw["profile_r"] = np.asarray(spec["irregularity"]["r_m"])
-        out.append(Result(case=c, raw=raw, wall_time_s=wall))
+    for c, spec, f, raw in zip(cases, specs, facts, results):
+        out.append(wrap_result(c, spec, f, raw, wall))
     return out

@@ -111,6 +111,11 @@ class Result:
         self.full_displacement = raw.get("full_displacement")
         self.full_velocity = raw.get("full_velocity")
         self.interacting = np.asarray(raw["wheel_interacts"], dtype=bool)
+        # Counted by the core on every time step, whatever record_every is: steps each wheelset
+        # had no contact, and the time during which at least one had none (s).
+        n_w = self.contact_force.shape[1]
+        self.loss_of_contact_steps: np.ndarray = np.asarray(raw.get("loss_of_contact_steps", np.zeros(n_w)), dtype=np.int64)
+        self.loss_of_contact_time_s: float = float(raw.get("loss_of_contact_time_s", 0.0))
 
     @property
     def n_dof(self) -> int:
@@ -150,8 +155,8 @@ class Result:
             "contact": {
                 "max_force_N": float(f.max()),
                 "min_force_N": float(f.min()),
-                "loss_of_contact": bool(lost_any.any()),
-                "loss_time_s": float(lost_any[1:].sum() * dt_rec),
+                "loss_of_contact": bool(lost_any.any() or self.loss_of_contact_steps.any()),
+                "loss_time_s": self.loss_of_contact_time_s,
                 "bridge": self._contact_on_bridge(dt_rec),
             },
             "vehicles": {
@@ -213,6 +218,7 @@ class Result:
                 "vehicle_acceleration": v(("time", "vehicle_dof"), self.vehicle.acceleration(), "m/s2 or rad/s2", "vehicle DOF acceleration"),
                 "static_contact_force": v(("wheelset",), self.static_contact_force, "N", "contact force of the static initial state"),
                 "interacting": v(("wheelset",), self.interacting.astype(np.int8), "1", "1 = wheelset in contact, 0 = moving force"),
+                "loss_of_contact_steps": v(("wheelset",), self.loss_of_contact_steps, "1", "time steps without contact, counted on every step"),
                 "profile_r": v(("profile_sample",), self.profile_r_m, "m", "irregularity samples used by the run"),
                 "profile_x": v(("profile_sample",), self.profile_x_m, "m", "positions of the irregularity samples"),
             },
@@ -235,6 +241,7 @@ class Result:
                 "summary_json": json.dumps(self.summary()),
                 "info_json": json.dumps(self.info),
                 "wall_time_s": float(self.wall_time_s),
+                "loss_of_contact_time_s": self.loss_of_contact_time_s,
             },
         )
         return ds
@@ -274,6 +281,7 @@ class Result:
             "vehicle_velocity": g("vehicle_velocity"), "vehicle_acceleration": g("vehicle_acceleration"),
             "body_dofs": [int(b) for b in ds["body_dof"].values], "profile_x": g("profile_x"), "profile_r": g("profile_r"),
             "wheel_interacts": g("interacting").astype(bool),
+            "loss_of_contact_steps": g("loss_of_contact_steps"), "loss_of_contact_time_s": float(ds.attrs.get("loss_of_contact_time_s", 0.0)),
         }
         return cls(case=case, raw=raw, wall_time_s=float(ds.attrs.get("wall_time_s", 0.0)))
 

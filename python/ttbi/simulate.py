@@ -90,7 +90,7 @@ def _user_path(case: Case, msg: str) -> str:
 def _core_call(case: Case, fn, *args):
     try:
         return fn(*args)
-    except ValueError as e:  # the core's input errors (CaseError)
+    except CaseError as e:  # the core raises ttbi.errors types itself
         raise CaseError(_user_path(case, str(e))) from None
 
 
@@ -160,7 +160,8 @@ def wrap_result(case: Case, spec: dict, facts: dict, raw: dict, wall_time_s: flo
 def simulate(case: Optional[Case] = None, *, progress: Optional[Callable[[int, int], None]] = None) -> Result:
     """Run one passage. ``case`` defaults to the seed case (``Case()``). ``progress(step, total)``
     is called about every 256 steps. Raises ``CaseError`` for bad input (before any
-    computation), ``RuntimeError`` when the run diverges, ``KeyboardInterrupt`` on Ctrl-C."""
+    computation), ``DivergenceError`` (a ``RuntimeError``) when the run diverges, naming the
+    time, step and wheelset, ``KeyboardInterrupt`` on Ctrl-C."""
     case = Case() if case is None else case
     spec, facts = prepare(case)
     t0 = time.perf_counter()
