@@ -255,10 +255,8 @@ def test_quantity_out_of_range_on_the_command_line(key, v, tmp_path):
     ({"irregularity": {"seed": -1}}, "irregularity.seed"),
     # Found by benches/fuzz_case_loader.py: fra_class is checked only for the fra types, so None
     # (from a dict) is accepted, dropped on writing, and reads back as 6: the round trip changes the case.
-    pytest.param({"irregularity": {"fra_class": None}}, "irregularity.fra_class", id="unused_fra_class_none",
-                 marks=needs_guard("irregularity.fra_class must be an integer 1..6 whatever the type")),
-    pytest.param({"irregularity": {"fra_class": "six"}}, "irregularity.fra_class", id="unused_fra_class_string",
-                 marks=needs_guard("irregularity.fra_class must be an integer 1..6 whatever the type")),
+    pytest.param({"irregularity": {"fra_class": None}}, "irregularity.fra_class", id="unused_fra_class_none"),
+    pytest.param({"irregularity": {"fra_class": "six"}}, "irregularity.fra_class", id="unused_fra_class_string"),
     ({"irregularity": {"type": "fra", "dx_m": 0.5}}, "irregularity.dx_m"),
     ({"irregularity": {"shapes": [{"type": "crater", "x0_m": 1.0}]}}, "irregularity.shapes[0].type"),
     ({"irregularity": {"shapes": [{"type": "dip", "x0_m": 1.0, "length_m": 0.5}]}}, "irregularity.shapes[0].depth_m"),

@@ -336,8 +336,10 @@ class Irregularity:
         if self.type == "samples" and self.file is None:
             if len(self.x_m) < 2 or len(self.x_m) != len(self.r_m):
                 raise CaseError(f"{path}: type 'samples' needs x_m and r_m of equal length >= 2 (got {len(self.x_m)} and {len(self.r_m)}), or a file")
-        if self.type in ("fra", "fra_rad"):
-            choice(f"{path}.fra_class", self.fra_class, (1, 2, 3, 4, 5, 6))
+        # Checked whatever the type: a value read back from a file must be the value written.
+        if isinstance(self.fra_class, bool):
+            raise CaseError(f"{path}.fra_class = {self.fra_class!r}: unknown; allowed: 1, 2, 3, 4, 5, 6")
+        choice(f"{path}.fra_class", self.fra_class, (1, 2, 3, 4, 5, 6))
         if self.level is not None:
             choice(f"{path}.level", self.level, LEVELS.get(self.type, ()))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
