@@ -11,6 +11,7 @@ import sys
 from typing import Any, Dict
 
 from . import presets
+from .checks import Checks
 from .model import (Bridge, Car, Case, CaseError, Irregularity, Output, Solver, Track, Train,
                     VEHICLE_TYPES)
 
@@ -19,7 +20,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-TABLES = ("train", "track", "bridge", "irregularity", "solver", "output")
+TABLES = ("train", "track", "bridge", "irregularity", "solver", "output", "checks")
 
 
 def _init_fields(cls):
@@ -105,6 +106,7 @@ def case_from_dict(d: Dict[str, Any]) -> Case:
             irregularity=_build(Irregularity, "irregularity", d.get("irregularity", {})),
             solver=_build(Solver, "solver", d.get("solver", {})),
             output=_build(Output, "output", d.get("output", {})),
+            checks=_build(Checks, "checks", d.get("checks", {})),
         )
     except CaseError:
         raise

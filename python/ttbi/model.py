@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Tuple, Union
 
 from . import presets
+from .checks import Checks
 
 
 class CaseError(ValueError):
@@ -477,6 +478,7 @@ class Case:
     irregularity: Irregularity = field(default_factory=Irregularity)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
+    checks: Checks = field(default_factory=Checks)
 
     def __post_init__(self):
         self.validate()
@@ -492,6 +494,9 @@ class Case:
         self.irregularity.validate("irregularity")
         self.solver.validate("solver")
         self.output.validate("output", self.bridge)
+        if not isinstance(self.checks, Checks):
+            raise CaseError(f"checks: must be a ttbi.Checks, got {type(self.checks).__name__}")
+        self.checks.validate("checks")
         if self.solver.approach_m < -self.bridge.length_m:
             raise CaseError(f"solver.approach_m = {self.solver.approach_m}: must be >= -{self.bridge.length_m} "
                             "(the bridge length; negative values start the front axle on the bridge)")

@@ -125,7 +125,9 @@ class Result:
         lost_any = self.loss_of_contact.any(axis=1)
         dt_rec = c.solver.dt_s * c.solver.record_every
         body = self.vehicle.body_acceleration
+        from .checks import evaluate as evaluate_checks  # design checks, each with its clause (ttbi.checks)
         return {
+            "checks": evaluate_checks(self),
             "speed_kmh": float(c.train.speed_kmh),
             "dt_s": float(c.solver.dt_s),
             "n_steps": self.n_steps,

@@ -1,0 +1,488 @@
+"""Design checks of one passage against the limits of the codes, each with its clause.
+
+``evaluate(result)`` returns ``{name: {"value", "limit", "passed", "source", ...}}`` (SI units,
+named in ``"unit"``); ``passed`` is None where no limit is set or the value cannot be computed
+from what was recorded (``"note"`` says why). The limits are the fields of ``Checks`` (the
+``[checks]`` table of a case file). ``design_sweep`` runs the checks over speeds and trains.
+
+What each check computes (docs/checks.md has the clauses and the derivations):
+
+* ``deck_acceleration``: the peak |vertical deck acceleration| over the recorded sections after a
+  zero-phase Butterworth low-pass (scipy ``sosfiltfilt``) at max(30 Hz, 1.5 f1, f3) of the deck,
+  EN 1990 A2.4.4.2.1(4); the unfiltered peak stays beside it.
+* ``deflection_dynamic_amplification`` / ``moment_dynamic_amplification``: max midspan deflection
+  and sagging moment over the same quantities of the quasi-static passage of the same train on
+  the same model (``quasi_static_result``: the case at 1 km/h, smooth track), EN 1991-2
+  6.4.6.5(3) (1 + φ'_dyn), beside 1 + φ' of EN 1991-2 Annex C for comparison.
+* ``deck_end_rotation``, ``deck_end_vertical_step``: from sections 0.05 m inside every support
+  (``with_check_sections`` adds them), θ = w(x_s) / (x_s − x_support) on rigid supports.
+* ``deflection_span_ratio``: L / δ_max per span against ``deflection_span_ratio_limit``.
+* ``wheel_unloading``, ``contact_loss_on_bridge``: ΔQ/Q = (Q_static − Q(t)) / Q_static of the
+  interacting wheelsets while on the bridge, and any zero contact force there.
+* ``body_acceleration``: peak |car-body bounce acceleration| against EN 1990 A2 Table A2.9.
+* ``sperling_ride_index``: W_z of the car-body bounce acceleration (Sperling's formula).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import weakref
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+# EN 1990:2002/A1:2005 Annex A2, Table A2.9: vertical car-body acceleration b_v (m/s²) per level.
+COMFORT_LEVELS_MPS2 = {"very_good": 1.0, "good": 1.3, "acceptable": 2.0}
+TRACK_TYPES = ("auto", "ballasted", "direct_fastening")
+# The quasi-static reference passage: crawl speed and distance travelled per time step.
+QUASI_STATIC_SPEED_KMH = 1.0
+QUASI_STATIC_STEP_M = 0.025
+# Sections recorded this far inside every support to read the deck end rotation.
+END_SECTION_OFFSET_M = 0.05
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Limits of the design checks (the ``[checks]`` table). Defaults and their clauses:
+    deck acceleration 3.5 m/s² ballasted / 5 m/s² direct fastening, cut-off >= 30 Hz (EN 1990
+    A2.4.4.2.1(4)); L/δ >= 600 (EN 1990 A2.4.4.2.3(1); for passenger comfort set the value of
+    EN 1990 A2 Fig. A2.3 for your span and speed); ΔQ/Q <= 0.6 (GB 5599-85, allowable); car-body
+    acceleration by comfort level (EN 1990 A2 Table A2.9); Sperling W_z <= 2.5 (Sperling's
+    scale: "more pronounced but not unpleasant"); deck end step 3 mm up to 160 km/h, 2 mm above
+    (EN 1991-2 6.5.4.5.2(2)) unless ``deck_end_step_limit_m`` is given; deck end rotation: no
+    default (set it for the project). ``deck_track_type = "auto"``: ballasted for the ballasted
+    presets and for ``none``, direct fastening for ``ballastless``."""
+    deck_acceleration_ballasted_mps2: float = 3.5
+    deck_acceleration_direct_fastening_mps2: float = 5.0
+    deck_track_type: str = "auto"
+    acceleration_cutoff_min_hz: float = 30.0
+    acceleration_filter_order: int = 4
+    deflection_span_ratio_limit: float = 600.0
+    deck_end_rotation_limit_rad: Optional[float] = None
+    deck_end_overhang_m: float = 0.0
+    deck_end_step_limit_m: Optional[float] = None
+    wheel_unloading_limit: float = 0.6
+    comfort_level: str = "very_good"
+    sperling_limit: float = 2.5
+
+    def validate(self, path: str = "checks") -> None:
+        from .model import CaseError, _choice, _int_at_least, _non_negative, _positive
+        for f in ("deck_acceleration_ballasted_mps2", "deck_acceleration_direct_fastening_mps2",
+                  "acceleration_cutoff_min_hz", "deflection_span_ratio_limit", "wheel_unloading_limit", "sperling_limit"):
+            _positive(f"{path}.{f}", getattr(self, f))
+        _choice(f"{path}.deck_track_type", self.deck_track_type, TRACK_TYPES)
+        _choice(f"{path}.comfort_level", self.comfort_level, tuple(COMFORT_LEVELS_MPS2))
+        _int_at_least(f"{path}.acceleration_filter_order", self.acceleration_filter_order, 1)
+        _non_negative(f"{path}.deck_end_overhang_m", self.deck_end_overhang_m)
+        for f in ("deck_end_rotation_limit_rad", "deck_end_step_limit_m"):
+            if getattr(self, f) is not None:
+                _positive(f"{path}.{f}", getattr(self, f))
+        if self.acceleration_filter_order > 10:
+            raise CaseError(f"{path}.acceleration_filter_order = {self.acceleration_filter_order}: must be <= 10")
+
+
+def _check(value, limit, passed, source, unit, **extra) -> dict:
+    f = lambda v: None if v is None else float(v)
+    d = {"value": f(value), "limit": f(limit), "passed": None if passed is None else bool(passed), "source": source, "unit": unit}
+    d.update(extra)
+    return d
+
+
+# ----------------------------------------------------------------------------- building blocks
+def acceleration_cutoff_hz(f1_hz: float, f3_hz: float, minimum_hz: float = 30.0) -> float:
+    """EN 1990 A2.4.4.2.1(4): accelerations are considered up to max(30 Hz, 1.5 f1, f3)."""
+    return max(minimum_hz, 1.5 * f1_hz, f3_hz)
+
+
+def low_pass(a: np.ndarray, dt_s: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
+    """Zero-phase Butterworth low-pass along axis 0 (forward-backward: gain 1/(1 + (f/fc)^(2·order)),
+    -6 dB at the cut-off). Returned unchanged when the cut-off is at or above Nyquist."""
+    from scipy.signal import butter, sosfiltfilt
+    a = np.asarray(a, float)
+    nyq = 0.5 / dt_s
+    if cutoff_hz >= nyq or a.shape[0] < 3:
+        return a
+    sos = butter(order, cutoff_hz, btype="low", fs=1.0 / dt_s, output="sos")
+    padlen = min(3 * (2 * len(sos) + 1), a.shape[0] - 1)
+    return sosfiltfilt(sos, a, axis=0, padlen=padlen)
+
+
+def phi_prime_annex_c(speed_mps: float, determinant_length_m: float, f1_hz: float) -> float:
+    """EN 1991-2 Annex C, (C.2)/(C.3): φ' = K / (1 − K + K⁴) for K < 0.76, else 1.325, with
+    K = v / (2 L_φ n0); the dynamic increment of a real train on a perfect track."""
+    K = speed_mps / (2.0 * determinant_length_m * f1_hz)
+    return K / (1.0 - K + K**4) if K < 0.76 else 1.325
+
+
+def determinant_lengths_m(bridge) -> List[float]:
+    """L_φ per span, EN 1991-2 6.4.5.3 Table 6.2: simply supported span: the span; continuous over
+    n spans: k × mean span with k = 1.2, 1.3, 1.4, 1.5 for n = 2, 3, 4, >= 5."""
+    if not bridge.continuous or len(bridge.spans_m) == 1:
+        return list(bridge.spans_m)
+    k = {2: 1.2, 3: 1.3, 4: 1.4}.get(len(bridge.spans_m), 1.5)
+    return [k * float(np.mean(bridge.spans_m))] * len(bridge.spans_m)
+
+
+def sperling_weighting(f_hz):
+    """Sperling's vertical frequency weighting F(f): 0.325 f² (0.5-5.9 Hz), 400 / f² (5.9-20 Hz),
+    1 (above 20 Hz); 0 below 0.5 Hz (Sperling & Betzhold 1956, as tabulated in Garg & Dukkipati,
+    Dynamics of Railway Vehicle Systems, 1984)."""
+    f = np.asarray(f_hz, float)
+    return np.where(f < 0.5, 0.0, np.where(f <= 5.9, 0.325 * f**2, np.where(f <= 20.0, 400.0 / np.maximum(f, 1e-300)**2, 1.0)))
+
+
+def sperling_index(a_mps2, dt_s: float) -> float:
+    """Sperling ride index W_z = 0.896 (Σ A_i³ F(f_i) / f_i)^(1/10), A_i (cm/s²) the amplitude of
+    the i-th harmonic of the acceleration (one-sided FFT of the whole record), i.e. the per-harmonic
+    W_zi = 0.896 (A_i³ F(f_i) / f_i)^(1/10) combined as (Σ W_zi¹⁰)^(1/10). Depends on the record
+    length for broadband signals, as the discrete formula does."""
+    a = np.asarray(a_mps2, float) * 100.0  # cm/s²
+    n = a.size
+    if n < 4:
+        return 0.0
+    A = 2.0 * np.abs(np.fft.rfft(a - a.mean())) / n
+    f = np.fft.rfftfreq(n, dt_s)
+    keep = f >= 0.5
+    s = float(np.sum(A[keep]**3 * sperling_weighting(f[keep]) / f[keep]))
+    return 0.896 * s**0.1 if s > 0 else 0.0
+
+
+def comfort_level(b_v_mps2: float) -> str:
+    """EN 1990 A2 Table A2.9 level reached by a peak car-body acceleration (m/s²)."""
+    for name, lim in COMFORT_LEVELS_MPS2.items():
+        if b_v_mps2 <= lim:
+            return name
+    return "beyond acceptable"
+
+
+def wheel_unloading(contact_force: np.ndarray, static_force: np.ndarray, mask: np.ndarray) -> Optional[float]:
+    """max (Q_static − Q(t)) / Q_static over the (time, wheelset) entries where ``mask`` holds."""
+    if not mask.any():
+        return None
+    q = np.broadcast_to(np.asarray(static_force, float)[None, :], contact_force.shape)
+    r = (q - contact_force) / q
+    return float(r[mask].max())
+
+
+# ----------------------------------------------------------------------------- model-derived inputs
+@lru_cache(maxsize=32)
+def _deck_modes_hz(case) -> tuple:
+    from .modes import modes
+    f, _ = modes(case, n=3, system="bridge")
+    return tuple(float(x) for x in f)
+
+
+def deck_frequencies_hz(case) -> List[tuple]:
+    """(f1, f2, f3) of each span's deck on its supports (Hz): one deck per span for decks in
+    series, the whole beam for a continuous bridge."""
+    from .model import Train, MovingForce
+    b = case.bridge
+    bare = lambda br: case.replace(bridge=br, train=Train(vehicles=(MovingForce(),)))
+    if b.continuous:
+        return [_deck_modes_hz(bare(b))] * len(b.spans_m)
+    return [_deck_modes_hz(bare(dataclasses.replace(b, spans_m=(L,)))) for L in b.spans_m]
+
+
+def quasi_static_case(case):
+    """The same train on the same model at 1 km/h on a smooth track, advancing 0.025 m per step,
+    from the first deck's start to the last axle leaving the last deck, starting in static
+    equilibrium: its response is the static influence-line response of the train (the dynamic
+    part scales with the speed parameter v / (2 f1 L) < 0.005 for spans >= 10 m at f1 >= 1 Hz)."""
+    from .model import Irregularity
+    v = QUASI_STATIC_SPEED_KMH
+    solver = dataclasses.replace(case.solver, dt_s=QUASI_STATIC_STEP_M / (v / 3.6), approach_m=0.0, departure_m=0.0,
+                                 free_vibration_s=0.0, record_every=1, initial_state="quasi_static")
+    return case.replace(train=dataclasses.replace(case.train, speed_kmh=v), solver=solver, irregularity=Irregularity())
+
+
+@lru_cache(maxsize=16)
+def _quasi_static(case):
+    import warnings
+    from .simulate import simulate
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the crawl's coarse dt under-resolves contact on purpose
+        return simulate(case)
+
+
+def quasi_static_result(case):
+    """The quasi-static passage of ``case``'s train (cached: the same for every speed)."""
+    return _quasi_static(quasi_static_case(case))
+
+
+def with_check_sections(case):
+    """``case`` also recording the sections 0.05 m inside every support (for the end rotations)."""
+    b = case.bridge
+    xs = set(case.output.sections_m or ())
+    for x0, L in zip(b.span_starts_m, b.spans_m):
+        xs.update((round(x0 + END_SECTION_OFFSET_M, 9), round(x0 + L - END_SECTION_OFFSET_M, 9)))
+    if case.output.sections_m is None:
+        xs.update(round(x0 + L * q, 9) for x0, L in zip(b.span_starts_m, b.spans_m) for q in (0.25, 0.5, 0.75))
+    return case.replace(output=dataclasses.replace(case.output, sections_m=tuple(sorted(xs))))
+
+
+def _span_of(bridge, x: float) -> int:
+    for i, (x0, L) in enumerate(zip(bridge.span_starts_m, bridge.spans_m)):
+        if x0 - 1e-9 <= x <= x0 + L + 1e-9:
+            return i
+    return len(bridge.spans_m) - 1
+
+
+# ----------------------------------------------------------------------------- the checks
+def _deck_acceleration(res, chk, freqs) -> dict:
+    c = res.case
+    kind = chk.deck_track_type
+    if kind == "auto":
+        kind = "direct_fastening" if c.track.preset == "ballastless" else "ballasted"
+    limit = chk.deck_acceleration_direct_fastening_mps2 if kind == "direct_fastening" else chk.deck_acceleration_ballasted_mps2
+    src = f"EN 1990 A2.4.4.2.1(4): {'direct fastening' if kind == 'direct_fastening' else 'ballasted track'}, " \
+          f"low-pass at max(30 Hz, 1.5 f1, f3)"
+    a = res.bridge._a
+    unfiltered = float(np.abs(a).max()) if a.size else 0.0
+    if freqs is None:
+        return _check(None, limit, None, src, "m/s2", unfiltered_mps2=unfiltered, track_type=kind,
+                      note="deck frequencies unavailable (ttbi._core.matrices missing): filtered peak not computed")
+    dt = c.solver.dt_s * c.solver.record_every
+    peaks, cut = [], []
+    for k, x in enumerate(res.bridge.sections_m):
+        f1, _, f3 = freqs[_span_of(c.bridge, x)]
+        fc = acceleration_cutoff_hz(f1, f3, chk.acceleration_cutoff_min_hz)
+        cut.append(fc)
+        peaks.append(float(np.abs(low_pass(a[:, k], dt, fc, chk.acceleration_filter_order)).max()))
+    k = int(np.argmax(peaks))
+    v = peaks[k]
+    return _check(v, limit, v <= limit, src, "m/s2", unfiltered_mps2=unfiltered, cutoff_hz=cut[k],
+                  section_m=float(res.bridge.sections_m[k]), track_type=kind, utilisation=v / limit)
+
+
+def _amplification(res, freqs) -> Dict[str, dict]:
+    c = res.case
+    src = "EN 1991-2 6.4.6.5(3): 1 + phi'_dyn = max dynamic / max static response of the same train; " \
+          "limit shown: 1 + phi' of EN 1991-2 Annex C (C.2), for comparison"
+    try:
+        st = quasi_static_result(c)
+    except Exception as e:  # a failed reference must not hide the other checks
+        note = f"quasi-static reference run failed: {e}"
+        return {k: _check(None, None, None, src, "1", note=note) for k in ("deflection_dynamic_amplification", "moment_dynamic_amplification")}
+    out = {}
+    Lphi = determinant_lengths_m(c.bridge)
+    for name, get, sign in (("deflection_dynamic_amplification", "displacement", -1.0), ("moment_dynamic_amplification", "bending_moment", 1.0)):
+        best = None
+        for i, (x0, L) in enumerate(zip(c.bridge.span_starts_m, c.bridge.spans_m)):
+            xm = x0 + L / 2
+            dyn = float((sign * getattr(res.bridge, get)(xm)).max())
+            sta = float((sign * getattr(st.bridge, get)(xm)).max())
+            if sta <= 0:
+                continue
+            daf = dyn / sta
+            phi = phi_prime_annex_c(c.train.speed_mps, Lphi[i], freqs[i][0]) if freqs is not None else None
+            lim = None if phi is None else 1.0 + phi
+            cand = _check(daf, lim, None if lim is None else daf <= lim, src, "1", dynamic=dyn, static=sta,
+                          span_index=i, phi_prime_annex_c=phi, determinant_length_m=Lphi[i],
+                          quantity=("downward midspan deflection (m)" if sign < 0 else "sagging midspan moment (N m)"))
+            if best is None or daf > best["value"]:
+                best = cand
+        out[name] = best if best is not None else _check(None, None, None, src, "1", note="no static response at midspan")
+    return out
+
+
+def _end_rotation_and_step(res, chk) -> Dict[str, dict]:
+    c = res.case
+    b = c.bridge
+    src_r = "EN 1990 A2.4.4.2.3(3): end rotation limits are set for the project (no default)"
+    v_kmh = c.train.speed_kmh
+    step_lim = chk.deck_end_step_limit_m if chk.deck_end_step_limit_m is not None else (0.003 if v_kmh <= 160 else 0.002)
+    src_s = "EN 1991-2 6.5.4.5.2(2): vertical deck-end step vs adjacent deck/abutment, 3 mm (<= 160 km/h), 2 mm above" \
+        if chk.deck_end_step_limit_m is None else "checks.deck_end_step_limit_m"
+    secs = res.bridge.sections_m
+    if b.support_vertical_stiffness_N_per_m is not None:
+        note = "elastic supports: the support displacement is not recorded (the core should record deck-end w and theta)"
+        return {"deck_end_rotation": _check(None, chk.deck_end_rotation_limit_rad, None, src_r, "rad", note=note),
+                "deck_end_vertical_step": _check(None, step_lim, None, src_s, "m", note=note)}
+    ends = []  # (support x, section x)
+    if b.continuous:
+        xs = [0.0] + list(np.cumsum(b.spans_m))
+        for j, x in enumerate(xs):
+            for s in ((x + END_SECTION_OFFSET_M) if j < len(xs) - 1 else None, (x - END_SECTION_OFFSET_M) if j > 0 else None):
+                if s is not None:
+                    ends.append((x, s))
+    else:
+        for x0, L in zip(b.span_starts_m, b.spans_m):
+            ends += [(x0, x0 + END_SECTION_OFFSET_M), (x0 + L, x0 + L - END_SECTION_OFFSET_M)]
+    theta = []
+    for xs_, s in ends:
+        k = np.flatnonzero(np.abs(secs - s) < 1e-6)
+        if k.size == 0:
+            note = ("sections 0.05 m inside the supports are not recorded: run ttbi.checks.with_check_sections(case) "
+                    "(ttbi check does), or have the core record the deck rotation at supports")
+            return {"deck_end_rotation": _check(None, chk.deck_end_rotation_limit_rad, None, src_r, "rad", note=note),
+                    "deck_end_vertical_step": _check(None, step_lim, None, src_s, "m", note=note)}
+        # Rigid support: w = 0 there; w(h)/h has relative error ~ 2 h²/L² where the moment is zero.
+        theta.append(float(np.abs(res.bridge._d[:, k[0]] / (s - xs_)).max()))
+    th = max(theta)
+    lim = chk.deck_end_rotation_limit_rad
+    out = {"deck_end_rotation": _check(th, lim, None if lim is None else th <= lim, src_r, "rad",
+                                       support_m=float(ends[int(np.argmax(theta))][0]))}
+    step = chk.deck_end_overhang_m * th
+    extra = {} if chk.deck_end_overhang_m > 0 else {"note": "rigid supports and checks.deck_end_overhang_m = 0: no step in the model"}
+    out["deck_end_vertical_step"] = _check(step, step_lim, step <= step_lim, src_s, "m",
+                                           method="deck_end_overhang_m x end rotation (rigid bearings)", **extra)
+    return out
+
+
+def _deflection(res, chk) -> dict:
+    c = res.case
+    worst = None
+    for i, (x0, L) in enumerate(zip(c.bridge.span_starts_m, c.bridge.spans_m)):
+        on = (res.bridge.sections_m >= x0 - 1e-9) & (res.bridge.sections_m <= x0 + L + 1e-9)
+        d = float(max(0.0, -res.bridge._d[:, on].min()))
+        ratio = L / d if d > 0 else math.inf
+        if worst is None or ratio < worst[0]:
+            worst = (ratio, i, d)
+    ratio, i, d = worst
+    lim = chk.deflection_span_ratio_limit
+    return _check(ratio if math.isfinite(ratio) else None, lim, ratio >= lim,
+                  "EN 1990 A2.4.4.2.3(1) L/600 unless checks.deflection_span_ratio_limit is set (passenger comfort: "
+                  "EN 1990 A2.4.4.3.2 Fig. A2.3, L/delta for the span and speed; not typed in ttbi)",
+                  "1", max_deflection_m=d, span_index=i, utilisation=(lim / ratio) if ratio > 0 else None)
+
+
+def _wheels(res, chk) -> Dict[str, dict]:
+    L = res.case.bridge.length_m
+    on = (res.wheel_x >= 0.0) & (res.wheel_x <= L) & res.interacting[None, :]
+    src_q = "GB 5599-85: wheel unloading ratio dQ/Q <= 0.6 (allowable; 0.65 dangerous), interacting wheelsets on the bridge"
+    src_c = "no loss of wheel-rail contact on the bridge (dQ/Q = 1)"
+    if not on.any():
+        note = "no interacting wheelset on the bridge (moving forces only)"
+        return {"wheel_unloading": _check(None, chk.wheel_unloading_limit, None, src_q, "1", note=note),
+                "contact_loss_on_bridge": _check(None, 0.0, None, src_c, "s", note=note)}
+    r = wheel_unloading(res.contact_force, res.static_contact_force, on)
+    lost = ((res.contact_force <= 0.0) & on).any(axis=1)
+    dt = res.case.solver.dt_s * res.case.solver.record_every
+    t_lost = float(lost.sum() * dt)
+    return {"wheel_unloading": _check(r, chk.wheel_unloading_limit, r <= chk.wheel_unloading_limit, src_q, "1",
+                                      utilisation=r / chk.wheel_unloading_limit),
+            "contact_loss_on_bridge": _check(t_lost, 0.0, t_lost == 0.0, src_c, "s")}
+
+
+def _body(res, chk) -> Dict[str, dict]:
+    body = res.vehicle.body_acceleration
+    lim = COMFORT_LEVELS_MPS2[chk.comfort_level]
+    src_a = f"EN 1990 A2.4.4.3.1 Table A2.9: b_v {lim:g} m/s2 ({chk.comfort_level.replace('_', ' ')}); bounce at the body centre"
+    src_w = "Sperling ride index W_z (Sperling & Betzhold 1956), vertical; limit 2.5 'more pronounced but not unpleasant'"
+    if body.size == 0:
+        note = "no car body (moving forces or masses only)"
+        return {"body_acceleration": _check(None, lim, None, src_a, "m/s2", note=note),
+                "sperling_ride_index": _check(None, chk.sperling_limit, None, src_w, "1", note=note)}
+    peak = float(np.abs(body).max())
+    dt = res.case.solver.dt_s * res.case.solver.record_every
+    w = max(sperling_index(body[:, j], dt) for j in range(body.shape[1]))
+    return {"body_acceleration": _check(peak, lim, peak <= lim, src_a, "m/s2", level=comfort_level(peak), utilisation=peak / lim),
+            "sperling_ride_index": _check(w, chk.sperling_limit, w <= chk.sperling_limit, src_w, "1",
+                                          utilisation=w / chk.sperling_limit)}
+
+
+_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def evaluate(result, checks: Optional[Checks] = None) -> Dict[str, dict]:
+    """Every design check of one passage (cached per result). ``checks`` defaults to the case's."""
+    chk = checks if checks is not None else getattr(result.case, "checks", Checks())
+    key = (chk,)
+    hit = _CACHE.get(result)
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    try:
+        freqs = deck_frequencies_hz(result.case)
+    except Exception:
+        freqs = None
+    out = {"deck_acceleration": _deck_acceleration(result, chk, freqs)}
+    out.update(_amplification(result, freqs))
+    out.update(_end_rotation_and_step(result, chk))
+    out["deflection_span_ratio"] = _deflection(result, chk)
+    out.update(_wheels(result, chk))
+    out.update(_body(result, chk))
+    _CACHE[result] = (key, out)
+    return out
+
+
+def table(checks: Dict[str, dict]) -> str:
+    """The checks as aligned text rows: name, value, limit, verdict."""
+    rows = []
+    for name, c in checks.items():
+        v = "n/a" if c["value"] is None else f"{c['value']:.4g}"
+        lim = "-" if c["limit"] is None else f"{c['limit']:.4g}"
+        verdict = {True: "pass", False: "FAIL", None: "-"}[c["passed"]]
+        extra = f"  (unfiltered {c['unfiltered_mps2']:.4g}, cut-off {c.get('cutoff_hz', float('nan')):.1f} Hz)" if name == "deck_acceleration" and "unfiltered_mps2" in c else ""
+        rows.append((name, f"{v} {c['unit']}", lim, verdict + extra))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    return "\n".join(f"  {a:<{w[0]}}  {b:>{w[1]}}  limit {c:>{w[2]}}  {d}" for a, b, c, d in rows)
+
+
+# ----------------------------------------------------------------------------- design sweep
+def design_sweep(case, speeds_kmh: Sequence[float], trains: Sequence[str], *,
+                 runner: Optional[Callable] = None, progress: Optional[Callable[[int, int], None]] = None):
+    """Run ``case`` with every library train in ``trains`` at every speed (km/h) and evaluate the
+    checks; returns a ``pandas.DataFrame``, one row per run: train, speed_kmh, and per check
+    ``<name>`` (value), ``<name>_limit`` and ``<name>_passed``. ``runner(cases) -> results``
+    defaults to ``ttbi.simulate_many``. The sections near the supports are added to the case."""
+    import pandas as pd
+    from . import trains as library
+    from .ensemble import simulate_many
+    runner = runner or simulate_many
+    base = with_check_sections(case)
+    cases = [(name, float(v), base.replace(train=library.to_train(name, speed_kmh=float(v)))) for name in trains for v in speeds_kmh]
+    rows = []
+    for i, (name, v, c) in enumerate(cases):
+        (res,) = runner([c])
+        ch = evaluate(res)
+        row = {"train": name, "speed_kmh": v}
+        for k, d in ch.items():
+            row[k] = d["value"]
+            row[f"{k}_limit"] = d["limit"]
+            row[f"{k}_passed"] = d["passed"]
+        if "unfiltered_mps2" in ch["deck_acceleration"]:
+            row["deck_acceleration_unfiltered"] = ch["deck_acceleration"]["unfiltered_mps2"]
+        rows.append(row)
+        if progress is not None:
+            progress(i + 1, len(cases))
+    return pd.DataFrame(rows)
+
+
+# For every check: True if larger values are worse (governing = max), False if smaller are worse.
+LARGER_IS_WORSE = {"deck_acceleration": True, "deflection_dynamic_amplification": True, "moment_dynamic_amplification": True,
+                   "deck_end_rotation": True, "deck_end_vertical_step": True, "deflection_span_ratio": False,
+                   "wheel_unloading": True, "contact_loss_on_bridge": True, "body_acceleration": True, "sperling_ride_index": True}
+
+
+def governing(df) -> Dict[str, dict]:
+    """For every check in a ``design_sweep`` frame: the train and speed of its worst value."""
+    out = {}
+    for name, larger in LARGER_IS_WORSE.items():
+        if name not in df or df[name].isna().all():
+            continue
+        s = df[name].astype(float)
+        i = s.idxmax() if larger else s.idxmin()
+        out[name] = {"train": df.at[i, "train"], "speed_kmh": float(df.at[i, "speed_kmh"]), "value": float(s[i]),
+                     "limit": df.at[i, f"{name}_limit"], "passed": df.at[i, f"{name}_passed"],
+                     "all_passed": bool(df[f"{name}_passed"].dropna().astype(bool).all())}
+    return out
+
+
+def envelope_figure(df, path: str, limit_mps2: Optional[float] = None) -> str:
+    """Filtered peak deck acceleration against speed, one line per train, their envelope and the limit."""
+    from .plots import _save, plt
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for name, g in df.groupby("train", sort=False):
+        ax.plot(g["speed_kmh"], g["deck_acceleration"], lw=0.8, alpha=0.7, label=name)
+    env = df.groupby("speed_kmh")["deck_acceleration"].max()
+    ax.plot(env.index, env.values, "k-", lw=2.0, label="envelope")
+    lim = limit_mps2 if limit_mps2 is not None else df["deck_acceleration_limit"].iloc[0]
+    ax.axhline(lim, color="r", ls="--", label=f"limit {lim:g} m/s² (EN 1990 A2.4.4.2.1)")
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel("peak deck acceleration, low-passed (m/s²)")
+    ax.set_title("deck acceleration envelope")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, path)
