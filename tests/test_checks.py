@@ -52,3 +52,139 @@ def test_ballast_bad_input_names_the_field():
         ballast_from_geometry(0.6, **{**GEOM, "depth_m": -0.1})
     with pytest.raises(ttbi.CaseError, match="sleeper_underside_width_m"):
         ballast_from_geometry(0.2, **GEOM)
+
+
+# ----------------------------------------------------------------------------- deck acceleration filter
+from ttbi import checks as ck  # noqa: E402
+from reference import ss_beam_moving_forces  # noqa: E402
+
+
+@pytest.mark.parametrize("f_hz, fc_hz", [(10.0, 30.0), (90.0, 30.0), (25.0, 50.0)])
+def test_low_pass_of_a_pure_sine(f_hz, fc_hz):
+    """Forward-backward 4th-order Butterworth: gain |H|² = 1 / (1 + (f/fc)^8). A 2 m/s² sine of
+    an integer number of periods sampled at 1 kHz: the filtered peak in the middle half of the
+    record is 2 |H|² within 1e-3 m/s² (edge transients are kept out by the window; the tolerance
+    covers the sampled peak, 1 - cos(π f dt) < 5e-2 % for f <= 90 Hz at 1 kHz)."""
+    dt = 1e-3
+    t = np.arange(0, 2.0, dt)
+    a = 2.0 * np.sin(2 * np.pi * f_hz * t)
+    y = ck.low_pass(a, dt, fc_hz, order=4)
+    mid = slice(len(t) // 4, 3 * len(t) // 4)
+    gain = 1.0 / (1.0 + (f_hz / fc_hz) ** 8)
+    assert np.abs(y[mid]).max() == pytest.approx(2.0 * gain, abs=1e-3)
+
+
+def test_cutoff_rule():
+    """max(30 Hz, 1.5 f1, f3): the seed deck (3.32, 29.9 Hz) -> 30 Hz; a stiff short deck
+    (f1 = 25, f3 = 225 Hz) -> 225 Hz; f1 = 22, f3 = 31 -> 33 Hz."""
+    assert ck.acceleration_cutoff_hz(3.32, 29.9) == 30.0
+    assert ck.acceleration_cutoff_hz(25.0, 225.0) == 225.0
+    assert ck.acceleration_cutoff_hz(22.0, 31.0) == pytest.approx(33.0)
+
+
+# ----------------------------------------------------------------------------- Sperling, comfort
+@pytest.mark.parametrize("f_hz, F", [(2.0, 0.325 * 4.0), (8.0, 400.0 / 64.0), (25.0, 1.0)])
+def test_sperling_index_of_a_pure_sine(f_hz, F):
+    """A 0.5 m/s² (50 cm/s²) sine of an integer number of periods: one FFT line, so
+    W_z = 0.896 (50³ F(f) / f)^(1/10) with Sperling's F typed here (0.325 f², 400/f², 1).
+    Tolerance 1e-9 relative: the FFT amplitude of a whole number of periods is exact."""
+    dt = 1e-3
+    t = np.arange(0, 10.0, dt)
+    a = 0.5 * np.sin(2 * np.pi * f_hz * t)
+    assert ck.sperling_index(a, dt) == pytest.approx(0.896 * (50.0**3 * F / f_hz) ** 0.1, rel=1e-9)
+
+
+def test_comfort_levels_of_en1990_table_a29():
+    assert ck.comfort_level(0.9) == "very_good"
+    assert ck.comfort_level(1.2) == "good"
+    assert ck.comfort_level(1.9) == "acceptable"
+    assert ck.comfort_level(2.1) == "beyond acceptable"
+
+
+def test_wheel_unloading_hand_case():
+    """Q = 100 kN; on the bridge the force drops to 40 kN: ΔQ/Q = 0.6. A lower value off the
+    bridge (mask False) does not count."""
+    F = np.array([[100e3, 100e3], [40e3, 90e3], [10e3, 100e3]])
+    mask = np.array([[True, True], [True, True], [False, True]])
+    assert ck.wheel_unloading(F, np.array([100e3, 100e3]), mask) == pytest.approx(0.6)
+
+
+def test_phi_prime_hand_case():
+    """EN 1991-2 (C.2): v = 30 m/s, L = 30 m, n0 = 3 Hz: K = 30 / 180 = 1/6,
+    φ' = 0.166667 / (1 - 0.166667 + 0.000772) = 0.199815. K >= 0.76 -> 1.325."""
+    assert ck.phi_prime_annex_c(30.0, 30.0, 3.0) == pytest.approx(0.199815, rel=1e-5)
+    assert ck.phi_prime_annex_c(200.0, 30.0, 3.0) == 1.325
+
+
+# ----------------------------------------------------------------------------- from simulations
+L, EI, MU, P = 30.0, 3.45e10 * 1.22126, 11634.0, 1.0e5
+
+
+def bare_case(speed_kmh, zeta=0.0):
+    train = ttbi.Train(speed_kmh=speed_kmh, vehicles=(ttbi.MovingForce(axle_loads_N=(P,), axle_offsets_m=(0.0,)),))
+    br = ttbi.Bridge(spans_m=(L,), E_Pa=3.45e10, I_m4=1.22126, mass_per_length_kg_per_m=MU, damping_ratio=zeta)
+    return ttbi.Case(train=train, track=ttbi.Track(preset="none"), bridge=br,
+                     solver=ttbi.Solver(approach_m=5.0, departure_m=5.0, free_vibration_s=0.5))
+
+
+def test_quasi_static_reference_deflection_moment_and_end_rotation():
+    """One 100 kN force on the bare simply supported 30 m deck, quasi-static passage:
+    max midspan deflection P L³ / (48 EI) = 1.3350 mm, max midspan moment P L / 4 = 750 kN m,
+    max end rotation P L² / (9 √3 EI) (load at b = L/√3 from the far support) — derived by hand
+    from the static beam formulas. Tolerances: 0.1 % deflection (dynamic part at 1 km/h ~ speed
+    parameter 1.4e-3 squared, integrator and mesh errors smaller); 0.3 % moment (peak of a kinked
+    influence line sampled every 0.025 m: <= 0.0125 / 15 = 0.08 %, plus the nodal moment being the
+    mean of the two adjacent elements); 0.3 % rotation (w(h)/h with h = 0.05 m: 2h²/L² ~ 6e-6,
+    and the flat maximum over the sampled load positions)."""
+    case = ck.with_check_sections(bare_case(50.0))
+    st = ck.quasi_static_result(case)
+    d = -st.bridge.displacement(15.0).min()
+    assert d == pytest.approx(P * L**3 / (48 * EI), rel=1e-3)
+    assert st.bridge.bending_moment(15.0).max() == pytest.approx(P * L / 4, rel=3e-3)
+    rot = ck.evaluate(st)["deck_end_rotation"]["value"]
+    assert rot == pytest.approx(P * L**2 / (9 * math.sqrt(3) * EI), rel=3e-3)
+    # The same static response read through the deflection check: L / δ.
+    assert ck.evaluate(st)["deflection_span_ratio"]["value"] == pytest.approx(L / (P * L**3 / (48 * EI)), rel=1e-3)
+
+
+def test_dynamic_amplification_against_the_modal_series():
+    """One force at 200 km/h on the undamped deck: 1 + φ'_dyn = max|w(L/2, t)| of Fryba's modal
+    series (tests/reference.py, 60 modes) over P L³ / (48 EI). Tolerance 0.5 %: the time-stepping
+    error of this passage is < 0.3 % (test_verify_bare_beam) and the static reference < 0.1 %."""
+    case = bare_case(200.0)
+    res = ttbi.simulate(case)
+    v = 200.0 / 3.6
+    ref = ss_beam_moving_forces(15.0, res.t, L, EI, MU, v, (P,), (5.0 / v,))
+    want = np.abs(ref).max() / (P * L**3 / (48 * EI))
+    got = ck.evaluate(res)["deflection_dynamic_amplification"]
+    assert want > 1.02  # a real amplification, so the test can tell
+    assert got["value"] == pytest.approx(want, rel=5e-3)
+
+
+def test_checks_of_the_seed_case_are_in_the_summary():
+    """Every check is present with value, limit, passed, source; the seed at 35 km/h passes the
+    acceleration limit (3.5 m/s² ballasted) with the cut-off at 30 Hz (f1 3.32, f3 29.9 Hz)."""
+    res = ttbi.simulate(ck.with_check_sections(ttbi.Case()))
+    s = res.summary()["checks"]
+    assert set(s) == set(ck.LARGER_IS_WORSE)
+    for c in s.values():
+        assert {"value", "limit", "passed", "source"} <= set(c)
+    a = s["deck_acceleration"]
+    assert a["limit"] == 3.5 and a["passed"] is True
+    assert a["cutoff_hz"] == pytest.approx(30.0)
+    assert a["value"] <= a["unfiltered_mps2"] + 1e-12
+    assert s["deck_end_rotation"]["value"] > 0
+
+
+def test_checks_table_in_case_files_and_bad_values():
+    c = ttbi.case_from_dict({"checks": {"comfort_level": "good", "deck_end_rotation_limit_rad": 0.0065}})
+    assert c.checks.comfort_level == "good"
+    assert ttbi.load_case.__module__  # round trip through TOML keeps the table
+    from ttbi.config import case_from_toml, case_to_toml
+    assert case_from_toml(case_to_toml(c)) == c
+    with pytest.raises(ttbi.CaseError, match="checks.comfort_level"):
+        ttbi.case_from_dict({"checks": {"comfort_level": "superb"}})
+    with pytest.raises(ttbi.CaseError, match="checks.deck_acceleration_ballasted_mps2"):
+        ttbi.case_from_dict({"checks": {"deck_acceleration_ballasted_mps2": -1}})
+    with pytest.raises(ttbi.CaseError, match="checks.nonsense"):
+        ttbi.case_from_dict({"checks": {"nonsense": 1}})

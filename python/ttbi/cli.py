@@ -75,6 +75,8 @@ def cmd_run(args) -> int:
         written += standard_figures(res, out)
     print(f"ttbi run: {args.case or 'built-in seed case (Cat Linh - Ha Dong, 30 m span)'}")
     print(summary_table(summary, case))
+    from .checks import table as checks_table
+    print("design checks:\n" + checks_table(summary["checks"]))
     print("  wrote " + ", ".join(os.path.relpath(p) for p in written))
     return 0
 
@@ -108,6 +110,83 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_modes(args) -> int:
+    """Natural frequencies, resonance speeds of the train's regular spacings, mode-shape figure."""
+    from .modes import modes, modes_figure, resonance_speeds_kmh
+    from .trains import regular_spacings_m
+    case = _load(args.case)
+    freqs, shapes = modes(case, n=args.n, system=args.system)
+    print(f"ttbi modes: {args.case or 'built-in seed case'}, system = {args.system}")
+    for j, f in enumerate(freqs):
+        print(f"  mode {j + 1}: {f:9.4f} Hz")
+    print(f"resonance speeds v = f1 d / i (f1 = {freqs[0]:.4f} Hz), km/h:")
+    spacings = regular_spacings_m(case.train)
+    for (name, d), vs in zip(spacings.items(), resonance_speeds_kmh(freqs[0], spacings).values()):
+        print(f"  {name} d = {d:g} m: " + ", ".join(f"i={i + 1}: {v:.1f}" for i, v in enumerate(vs)))
+    if not args.no_figures:
+        path = modes_figure(freqs, shapes, os.path.join(args.out, f"modes_{args.system}.png"),
+                            title=f"mode shapes, {args.system} system")
+        print(f"  wrote {os.path.relpath(path)}")
+    return 0
+
+
+def _speeds(text: str):
+    """'100:420:5' (start:stop:step, stop included) or '35,80' (km/h)."""
+    import numpy as np
+    try:
+        if ":" in text:
+            a, b, c = (float(v) for v in text.split(":"))
+            if c <= 0 or b < a:
+                raise ValueError
+            return [float(v) for v in np.round(np.arange(a, b + c / 2, c), 9)]
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise CaseError(f"--speeds-kmh = {text!r}: give start:stop:step (step > 0, stop >= start) or a comma list, km/h") from None
+
+
+def cmd_check(args) -> int:
+    """The design checks over speeds and library trains: governing train and speed per check."""
+    import time
+    from . import checks as ch
+    from . import trains as library
+    case = _load(args.case)
+    speeds = _speeds(args.speeds_kmh)
+    names = []
+    for t in args.trains.split(","):
+        t = t.strip()
+        names += list(library.HSLM) if t.upper() == "HSLM" else [t]
+    for t in names:
+        if t not in library.LIBRARY:
+            raise CaseError(f"--trains: {t!r} unknown; the library has: HSLM, {', '.join(library.LIBRARY)}")
+    bar, update = _progress_bar(args.quiet)
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            df = ch.design_sweep(case, speeds, names, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    os.makedirs(args.out, exist_ok=True)
+    from .io import atomic_write_bytes
+    csv = os.path.join(args.out, "checks_sweep.csv")
+    atomic_write_bytes(csv, df.to_csv(index=False).encode("utf-8"))
+    gov = ch.governing(df)
+    atomic_write_json(os.path.join(args.out, "checks_governing.json"), gov)
+    print(f"ttbi check: {args.case or 'built-in seed case'}, {len(names)} train(s) x {len(speeds)} speed(s) = {len(df)} runs in {wall:.1f} s")
+    w = max(len(k) for k in gov) if gov else 10
+    for k, g in gov.items():
+        lim = "-" if g["limit"] is None or g["limit"] != g["limit"] else f"{g['limit']:.4g}"
+        verdict = "all pass" if g["all_passed"] else "FAILS"
+        print(f"  {k:<{w}}  worst {g['value']:.4g} (limit {lim}) with {g['train']} at {g['speed_kmh']:g} km/h  [{verdict}]")
+    written = [csv]
+    if not args.no_figures:
+        written.append(ch.envelope_figure(df, os.path.join(args.out, "deck_acceleration_envelope.png")))
+    print("  wrote " + ", ".join(os.path.relpath(p) for p in written))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ttbi", description="2D train-track-bridge dynamic interaction (ttbi)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -127,6 +206,27 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Print the fully resolved case (every default filled in) as TOML; the output reads back unchanged.")
     s.add_argument("case", nargs="?", help="TOML case file (default: the built-in seed case)")
     s.set_defaults(func=cmd_show)
+    m = sub.add_parser("modes", help="natural frequencies, resonance speeds and mode shapes",
+                       description="Lowest natural frequencies and mode shapes of the bare decks (--system bridge) or of "
+                                   "the coupled track-bridge system, the resonance speeds v = f1 d / i of the train's "
+                                   "regular spacings, and a figure of the first modes.")
+    m.add_argument("case", nargs="?", help="TOML case file (default: the built-in seed case)")
+    m.add_argument("--n", type=int, default=6, help="number of modes (default 6)")
+    m.add_argument("--system", choices=("bridge", "coupled"), default="bridge", help="bare decks or track + decks")
+    m.add_argument("--out", default="out", help="output directory for the figure (default: ./out)")
+    m.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    m.set_defaults(func=cmd_modes)
+    k = sub.add_parser("check", help="design checks over speeds and trains (governing train and speed)",
+                       description="Run the case with library trains over a speed range, evaluate the design checks "
+                                   "of every run, print the governing train and speed of every check, write "
+                                   "DIR/checks_sweep.csv, DIR/checks_governing.json and the deck acceleration envelope.")
+    k.add_argument("case", nargs="?", help="TOML case file (default: the built-in seed case)")
+    k.add_argument("--speeds-kmh", default="100:420:5", help="start:stop:step or a comma list, km/h (default 100:420:5)")
+    k.add_argument("--trains", default="HSLM", help="comma list of library trains; HSLM = hslm_a1..hslm_a10 (default HSLM)")
+    k.add_argument("--out", default="out", help="output directory (default: ./out)")
+    k.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    k.add_argument("--quiet", action="store_true", help="no progress bar")
+    k.set_defaults(func=cmd_check)
     return p
 
 
