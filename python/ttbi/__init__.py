@@ -13,11 +13,15 @@ from .result import Result, load_result
 from .simulate import ResolutionWarning, build_spec, simulate
 from .ensemble import simulate_many
 from . import irregularity, presets, spectra
+from . import checks, trains
+from .checks import Checks
+from .modes import modes
 
 __all__ = [
     "Bridge", "Car", "Case", "CaseError", "Irregularity", "MovingForce", "MovingMass", "Output", "Result",
     "ResolutionWarning", "Solver", "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict",
     "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "__version__",
+    "Checks", "checks", "modes", "trains",
 ]
 
 

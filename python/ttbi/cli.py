@@ -150,6 +150,9 @@ def cmd_check(args) -> int:
     from . import checks as ch
     from . import trains as library
     case = _load(args.case)
+    if args.dt_s is not None:
+        import dataclasses
+        case = case.replace(solver=dataclasses.replace(case.solver, dt_s=args.dt_s))
     speeds = _speeds(args.speeds_kmh)
     names = []
     for t in args.trains.split(","):
@@ -224,6 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--speeds-kmh", default="100:420:5", help="start:stop:step or a comma list, km/h (default 100:420:5)")
     k.add_argument("--trains", default="HSLM", help="comma list of library trains; HSLM = hslm_a1..hslm_a10 (default HSLM)")
     k.add_argument("--out", default="out", help="output directory (default: ./out)")
+    k.add_argument("--dt-s", type=float, help="override solver.dt_s (s). A coarser step is justified for moving-force trains "
+                   "(no contact dynamics) if it keeps >= 20 steps per period of the acceleration cut-off, dt <= 1 / (20 f_c) "
+                   "(Newmark period error <= 0.8 %% there), e.g. 1.6 ms for 30 Hz")
     k.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     k.add_argument("--quiet", action="store_true", help="no progress bar")
     k.set_defaults(func=cmd_check)
