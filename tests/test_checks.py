@@ -188,3 +188,23 @@ def test_checks_table_in_case_files_and_bad_values():
         ttbi.case_from_dict({"checks": {"deck_acceleration_ballasted_mps2": -1}})
     with pytest.raises(ttbi.CaseError, match="checks.nonsense"):
         ttbi.case_from_dict({"checks": {"nonsense": 1}})
+
+
+def test_design_sweep_rows_runner_and_governing():
+    """Two HSLM trains x two speeds on the bare deck: one row per run, the runner is the one given,
+    and the governing row of each check is its worst value."""
+    calls = []
+
+    def runner(cases):
+        calls.append(len(cases))
+        return [ttbi.simulate(c) for c in cases]
+
+    case = bare_case(100.0).replace(solver=ttbi.Solver(approach_m=2.0, departure_m=2.0, dt_s=0.002))
+    df = ck.design_sweep(case, [150.0, 215.0], ["hslm_a1", "hslm_a5"], runner=runner)
+    assert len(df) == 4 and sum(calls) == 4
+    assert list(df["train"]) == ["hslm_a1", "hslm_a1", "hslm_a5", "hslm_a5"]
+    g = ck.governing(df)
+    i = df["deflection_dynamic_amplification"].idxmax()
+    assert g["deflection_dynamic_amplification"]["train"] == df.at[i, "train"]
+    assert g["deflection_dynamic_amplification"]["speed_kmh"] == df.at[i, "speed_kmh"]
+    assert g["deflection_span_ratio"]["value"] == df["deflection_span_ratio"].min()
