@@ -208,3 +208,13 @@ def test_design_sweep_rows_runner_and_governing():
     assert g["deflection_dynamic_amplification"]["train"] == df.at[i, "train"]
     assert g["deflection_dynamic_amplification"]["speed_kmh"] == df.at[i, "speed_kmh"]
     assert g["deflection_span_ratio"]["value"] == df["deflection_span_ratio"].min()
+
+
+def test_deck_end_step_from_overhang():
+    """Step = overhang x end rotation on rigid bearings: with 0.5 m overhang, 0.5 θ_max."""
+    case = ck.with_check_sections(bare_case(50.0))
+    st = ck.quasi_static_result(case)
+    assert ck.evaluate(st)["deck_end_vertical_step"]["passed"] is None  # no overhang: not evaluated
+    out = ck.evaluate(st, ttbi.Checks(deck_end_overhang_m=0.5))
+    assert out["deck_end_vertical_step"]["value"] == pytest.approx(0.5 * out["deck_end_rotation"]["value"], rel=1e-12)
+    assert out["deck_end_vertical_step"]["limit"] == 0.003  # the run is at 1 km/h (<= 160 km/h): 3 mm

@@ -324,10 +324,14 @@ def _end_rotation_and_step(res, chk) -> Dict[str, dict]:
     lim = chk.deck_end_rotation_limit_rad
     out = {"deck_end_rotation": _check(th, lim, None if lim is None else th <= lim, src_r, "rad",
                                        support_m=float(ends[int(np.argmax(theta))][0]))}
-    step = chk.deck_end_overhang_m * th
-    extra = {} if chk.deck_end_overhang_m > 0 else {"note": "rigid supports and checks.deck_end_overhang_m = 0: no step in the model"}
-    out["deck_end_vertical_step"] = _check(step, step_lim, step <= step_lim, src_s, "m",
-                                           method="deck_end_overhang_m x end rotation (rigid bearings)", **extra)
+    if chk.deck_end_overhang_m > 0:
+        step = chk.deck_end_overhang_m * th
+        out["deck_end_vertical_step"] = _check(step, step_lim, step <= step_lim, src_s, "m",
+                                               method="deck_end_overhang_m x end rotation (rigid bearings)")
+    else:  # rigid bearings at the deck ends: the model itself has no step; the overhang makes one
+        out["deck_end_vertical_step"] = _check(None, step_lim, None, src_s, "m",
+                                               note="rigid supports at the deck ends: set checks.deck_end_overhang_m "
+                                                    "(bearing axis to deck end) to evaluate the step")
     return out
 
 
@@ -415,7 +419,8 @@ def table(checks: Dict[str, dict]) -> str:
         lim = "-" if c["limit"] is None else f"{c['limit']:.4g}"
         verdict = {True: "pass", False: "FAIL", None: "-"}[c["passed"]]
         extra = f"  (unfiltered {c['unfiltered_mps2']:.4g}, cut-off {c.get('cutoff_hz', float('nan')):.1f} Hz)" if name == "deck_acceleration" and "unfiltered_mps2" in c else ""
-        rows.append((name, f"{v} {c['unit']}", lim, verdict + extra))
+        unit = "" if c["unit"] == "1" else " " + c["unit"]
+        rows.append((name, f"{v}{unit}", lim, verdict + extra))
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     return "\n".join(f"  {a:<{w[0]}}  {b:>{w[1]}}  limit {c:>{w[2]}}  {d}" for a, b, c, d in rows)
 
