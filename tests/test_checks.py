@@ -218,3 +218,18 @@ def test_deck_end_step_from_overhang():
     out = ck.evaluate(st, ttbi.Checks(deck_end_overhang_m=0.5))
     assert out["deck_end_vertical_step"]["value"] == pytest.approx(0.5 * out["deck_end_rotation"]["value"], rel=1e-12)
     assert out["deck_end_vertical_step"]["limit"] == 0.003  # the run is at 1 km/h (<= 160 km/h): 3 mm
+
+
+def test_cli_check_writes_sweep_governing_and_envelope(tmp_path, capsys):
+    from ttbi.cli import main
+    toml = tmp_path / "bare.toml"
+    toml.write_text('[track]\npreset = "none"\n[solver]\napproach_m = 2.0\ndeparture_m = 2.0\n')
+    rc = main(["check", str(toml), "--speeds-kmh", "200:220:20", "--trains", "hslm_a1", "--dt-s", "0.0016",
+               "--out", str(tmp_path / "o"), "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "deflection_dynamic_amplification" in out and "hslm_a1" in out
+    for f in ("checks_sweep.csv", "checks_governing.json", "deck_acceleration_envelope.png"):
+        assert (tmp_path / "o" / f).stat().st_size > 0
+    assert main(["check", str(toml), "--speeds-kmh", "300:200:5"]) == 2
+    assert main(["check", str(toml), "--trains", "tgv"]) == 2

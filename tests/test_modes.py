@@ -75,3 +75,11 @@ def test_resonance_speeds():
 def test_bad_system_is_a_case_error():
     with pytest.raises(ttbi.CaseError, match="system"):
         modes(ttbi.Case(), n=2, system="train")
+
+
+def test_cli_modes_prints_frequencies_and_resonance_speeds(tmp_path, capsys):
+    from ttbi.cli import main
+    assert main(["modes", "--n", "3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "mode 1:" in out and "car length d = 19.52 m" in out
+    assert (tmp_path / "modes_bridge.png").stat().st_size > 0

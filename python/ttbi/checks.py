@@ -461,6 +461,11 @@ LARGER_IS_WORSE = {"deck_acceleration": True, "deflection_dynamic_amplification"
                    "wheel_unloading": True, "contact_loss_on_bridge": True, "body_acceleration": True, "sperling_ride_index": True}
 
 
+def _all_passed(col) -> Optional[bool]:
+    v = col.dropna()
+    return None if v.empty else bool(v.astype(bool).all())
+
+
 def governing(df) -> Dict[str, dict]:
     """For every check in a ``design_sweep`` frame: the train and speed of its worst value."""
     out = {}
@@ -469,9 +474,10 @@ def governing(df) -> Dict[str, dict]:
             continue
         s = df[name].astype(float)
         i = s.idxmax() if larger else s.idxmin()
-        out[name] = {"train": df.at[i, "train"], "speed_kmh": float(df.at[i, "speed_kmh"]), "value": float(s[i]),
-                     "limit": df.at[i, f"{name}_limit"], "passed": df.at[i, f"{name}_passed"],
-                     "all_passed": bool(df[f"{name}_passed"].dropna().astype(bool).all())}
+        py = lambda v: None if v is None or (isinstance(v, float) and math.isnan(v)) else (v.item() if hasattr(v, "item") else v)
+        out[name] = {"train": str(df.at[i, "train"]), "speed_kmh": float(df.at[i, "speed_kmh"]), "value": float(s[i]),
+                     "limit": py(df.at[i, f"{name}_limit"]), "passed": py(df.at[i, f"{name}_passed"]),
+                     "all_passed": _all_passed(df[f"{name}_passed"])}
     return out
 
 

@@ -181,7 +181,7 @@ def cmd_check(args) -> int:
     w = max(len(k) for k in gov) if gov else 10
     for k, g in gov.items():
         lim = "-" if g["limit"] is None or g["limit"] != g["limit"] else f"{g['limit']:.4g}"
-        verdict = "all pass" if g["all_passed"] else "FAILS"
+        verdict = {True: "all pass", False: "FAILS", None: "no limit"}[g["all_passed"]]
         print(f"  {k:<{w}}  worst {g['value']:.4g} (limit {lim}) with {g['train']} at {g['speed_kmh']:g} km/h  [{verdict}]")
     written = [csv]
     if not args.no_figures:
