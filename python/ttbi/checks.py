@@ -426,6 +426,19 @@ def table(checks: Dict[str, dict]) -> str:
 
 
 # ----------------------------------------------------------------------------- design sweep
+def flatten(checks: Dict[str, dict]) -> Dict[str, object]:
+    """One flat row of an ``evaluate`` answer (for DataFrames): ``<name>`` (value), ``<name>_limit``,
+    ``<name>_passed``, and ``deck_acceleration_unfiltered``."""
+    row = {}
+    for k, d in checks.items():
+        row[k] = d["value"]
+        row[f"{k}_limit"] = d["limit"]
+        row[f"{k}_passed"] = d["passed"]
+    if "unfiltered_mps2" in checks.get("deck_acceleration", {}):
+        row["deck_acceleration_unfiltered"] = checks["deck_acceleration"]["unfiltered_mps2"]
+    return row
+
+
 def design_sweep(case, speeds_kmh: Sequence[float], trains: Sequence[str], *,
                  runner: Optional[Callable] = None, progress: Optional[Callable[[int, int], None]] = None):
     """Run ``case`` with every library train in ``trains`` at every speed (km/h) and evaluate the
@@ -441,15 +454,7 @@ def design_sweep(case, speeds_kmh: Sequence[float], trains: Sequence[str], *,
     rows = []
     for i, (name, v, c) in enumerate(cases):
         (res,) = runner([c])
-        ch = evaluate(res)
-        row = {"train": name, "speed_kmh": v}
-        for k, d in ch.items():
-            row[k] = d["value"]
-            row[f"{k}_limit"] = d["limit"]
-            row[f"{k}_passed"] = d["passed"]
-        if "unfiltered_mps2" in ch["deck_acceleration"]:
-            row["deck_acceleration_unfiltered"] = ch["deck_acceleration"]["unfiltered_mps2"]
-        rows.append(row)
+        rows.append({"train": name, "speed_kmh": v, **flatten(evaluate(res))})
         if progress is not None:
             progress(i + 1, len(cases))
     return pd.DataFrame(rows)
