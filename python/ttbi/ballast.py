@@ -23,7 +23,9 @@ mean-area approximation of the exact E_b l_s · 2 tan α / ln[(l_e + 2 h_b tan �
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Tuple
 
 from .model import CaseError, _num
@@ -70,3 +72,21 @@ def ballast_from_geometry(sleeper_spacing_m: float, *, density_kg_per_m3: float,
     k1 = 2 * (le - lb) * t * E / math.log(le * ls / (lb * (le + ls - lb)))
     k2 = ls * (ls - lb + 2 * le + 2 * hb * t) * t * E / (lb - ls + 2 * hb * t)
     return m, k1 * k2 / (k1 + k2)
+
+
+@dataclass(frozen=True)
+class BallastGeometry:
+    """The ``track.ballast_from_geometry`` table: the pyramid model's inputs (SI; angle in
+    degrees). ``resolve(sleeper_spacing_m)`` gives (mass kg, stiffness N/m) per rail support point."""
+    density_kg_per_m3: float
+    depth_m: float
+    half_sleeper_effective_length_m: float
+    sleeper_underside_width_m: float
+    stress_angle_deg: float
+    modulus_Pa: float
+
+    def resolve(self, sleeper_spacing_m: float, path: str = "track.ballast_from_geometry") -> Tuple[float, float]:
+        return ballast_from_geometry(sleeper_spacing_m, path=path, **dataclasses.asdict(self))
+
+    def validate(self, path: str = "track.ballast_from_geometry", sleeper_spacing_m: float = 0.6) -> None:
+        self.resolve(sleeper_spacing_m, path)
