@@ -189,7 +189,8 @@ def quasi_static_case(case):
     """The same train on the same model at 1 km/h on a smooth track, advancing 0.025 m per step,
     from the first deck's start to the last axle leaving the last deck, starting in static
     equilibrium: its response is the static influence-line response of the train (the dynamic
-    part scales with the speed parameter v / (2 f1 L) < 0.005 for spans >= 10 m at f1 >= 1 Hz)."""
+    part scales with the speed parameter v / (2 f1 L), 0.0014 for the seed deck; checked against
+    P L³ / (48 EI) to 0.1 % in tests/test_checks.py)."""
     from .model import Irregularity
     v = QUASI_STATIC_SPEED_KMH
     solver = dataclasses.replace(case.solver, dt_s=QUASI_STATIC_STEP_M / (v / 3.6), approach_m=0.0, departure_m=0.0,
