@@ -124,7 +124,9 @@ impl Model {
         // then the size of the run.
         let (w1, _) = infra.deck_omegas.iter().cloned().fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
         let period = 2.0 * std::f64::consts::PI / w1;
-        let h_min = layout.surface.iter().map(|e| e.length).fold(f64::INFINITY, f64::min);
+        // Travel per step within the running surface's (longest) element: beyond it the wheel
+        // jumps whole elements everywhere (a short element at a section or support is no reason).
+        let h_min = layout.surface.iter().map(|e| e.length).fold(0.0, f64::max);
         let n_min = s.min_steps_per_deck_period;
         if (n_min > 0.0 && s.dt_s > period / n_min) || v * s.dt_s > h_min {
             return invalid(format!(

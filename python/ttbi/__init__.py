@@ -15,12 +15,16 @@ from .simulate import ResolutionWarning, build_spec, resolve, simulate
 from .ensemble import simulate_many
 from .sweep import sweep
 from . import irregularity, presets, spectra
+from . import checks, trains
+from .checks import Checks
+from .modes import modes
 
 __all__ = [
     "Bridge", "Bump", "Car", "Case", "CaseError", "Corrugation", "Dip", "DivergenceError", "FactorizationError",
     "Irregularity", "Joint", "MovingForce", "MovingMass", "Output", "Result", "ResolutionWarning", "Solver",
     "SprungMass", "Track", "Train", "build_spec", "case_from_dict", "case_to_dict", "resolve",
     "irregularity", "load_case", "load_result", "case_to_toml", "presets", "simulate", "simulate_many", "spectra", "sweep", "__version__",
+    "Checks", "checks", "modes", "trains",
 ]
 
 

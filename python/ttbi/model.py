@@ -19,8 +19,10 @@ from .errors import CaseError
 from .validation import boolean, choice, integer_at_least, non_negative, number, numbers, positive
 from .vehicles import Car, MovingForce, MovingMass, SprungMass, Vehicle, VEHICLE_TYPES  # noqa: F401
 
-__all__ = ["Bridge", "Bump", "Car", "Case", "CaseError", "Corrugation", "Dip", "Irregularity", "Joint", "MovingForce",
-           "MovingMass", "Output", "Solver", "SprungMass", "Track", "Train", "case_from_dict", "case_to_dict"]
+from .checks import Checks  # the [checks] table: limits of the design checks
+
+__all__ = ["Bridge", "Bump", "Car", "Case", "CaseError", "Checks", "Corrugation", "Dip", "Irregularity", "Joint",
+           "MovingForce", "MovingMass", "Output", "Solver", "SprungMass", "Track", "Train", "case_from_dict", "case_to_dict"]
 
 
 # ----------------------------------------------------------------------------- train
@@ -36,9 +38,10 @@ class Train:
     vehicles: Optional[Tuple[Vehicle, ...]] = None
 
     def __post_init__(self):
-        p = presets.TRAINS.get(self.preset) if isinstance(self.preset, str) else None
+        known = presets.train_presets()
+        p = known.get(self.preset) if isinstance(self.preset, str) else None
         if p is None:
-            raise CaseError(f"train.preset = {self.preset!r}: unknown; allowed: {', '.join(map(repr, presets.TRAINS))}")
+            raise CaseError(f"train.preset = {self.preset!r}: unknown; allowed: {', '.join(map(repr, known))}")
         if self.vehicles is not None:
             if isinstance(self.vehicles, (str, bytes, dict)) or not hasattr(self.vehicles, "__iter__"):
                 raise CaseError(f"train.vehicles = {self.vehicles!r}: must be a list of vehicles")
@@ -441,18 +444,20 @@ class Output:
 
 
 # ----------------------------------------------------------------------------- case
-TABLES = ("train", "track", "bridge", "irregularity", "solver", "output")
+TABLES = ("train", "track", "bridge", "irregularity", "solver", "output", "checks")
 
 
 @dataclass(frozen=True)
 class Case:
-    """One simulation: train, track, bridge, irregularity, solver, output. Pure data."""
+    """One simulation: train, track, bridge, irregularity, solver, output, and the limits of the
+    design checks judged after the run. Pure data."""
     train: Train = field(default_factory=Train)
     track: Track = field(default_factory=Track)
     bridge: Bridge = field(default_factory=Bridge)
     irregularity: Irregularity = field(default_factory=Irregularity)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
+    checks: Checks = field(default_factory=Checks)
 
     def __post_init__(self):
         self.validate()
@@ -468,6 +473,9 @@ class Case:
         self.irregularity.validate("irregularity")
         self.solver.validate("solver")
         self.output.validate("output", self.bridge)
+        if not isinstance(self.checks, Checks):
+            raise CaseError(f"checks: must be a ttbi.Checks, got {type(self.checks).__name__}")
+        self.checks.validate("checks")
         if self.solver.approach_m < -self.bridge.length_m:
             raise CaseError(f"solver.approach_m = {self.solver.approach_m}: must be >= -{self.bridge.length_m} "
                             "(the bridge length; negative values start the front axle on the bridge)")
@@ -530,7 +538,8 @@ def train_from_dict(t: Dict[str, Any]) -> Train:
     _check_keys("train", t, _init_names(Train))
     kw = {k: v for k, v in t.items() if k in ("preset", "cars", "speed_kmh")}
     if "car" in t:
-        preset = presets.TRAINS.get(t.get("preset", "cat_linh_ha_dong"), {})
+        preset = presets.train_presets().get(t.get("preset", "cat_linh_ha_dong"), {})
+        preset = preset if isinstance(preset, dict) else {}
         kw["car"] = _build(Car, "train.car", {**preset.get("car", {}), **_checked_table("train.car", t["car"])})
     if "vehicles" in t:
         if not isinstance(t["vehicles"], (list, tuple)):
@@ -565,6 +574,7 @@ def case_from_dict(d: Dict[str, Any]) -> Case:
         irregularity=irregularity_from_dict(d.get("irregularity", {})),
         solver=_build(Solver, "solver", d.get("solver", {})),
         output=_build(Output, "output", d.get("output", {})),
+        checks=_build(Checks, "checks", d.get("checks", {})),
     )
 
 
