@@ -241,3 +241,21 @@ def test_ballast_geometry_table_resolves_like_the_function():
     assert g.resolve(0.6) == ballast_from_geometry(0.6, **GEOM)
     with pytest.raises(ttbi.CaseError, match="track.ballast_from_geometry.modulus_Pa"):
         BallastGeometry(**{**GEOM, "modulus_Pa": 0.0}).validate()
+
+
+def test_ballast_geometry_in_a_case_replaces_mass_and_stiffness():
+    """[track.ballast_from_geometry] in a case file: the model's ballast mass and stiffness are
+    the pyramid model's per support point times support_points (the chain the core builds, read
+    back through ttbi.resolve), and the table round-trips through TOML."""
+    geom = dict(GEOM, support_points=2)
+    case = ttbi.Case.from_dict({"track": {"ballast_from_geometry": geom}})
+    m1, k1 = ballast_from_geometry(0.6, **GEOM)
+    chain = ttbi.resolve(case)["embankment_chain"]
+    ballast = [l for l in chain if l["name"] == "ballast"][0]
+    assert ballast["mass_kg"] == pytest.approx(2 * m1, rel=1e-12)
+    assert ballast["stiffness_N_per_m"] == pytest.approx(2 * k1, rel=1e-12)
+    assert ttbi.config.case_from_toml(ttbi.case_to_toml(case)) == case
+    with pytest.raises(ttbi.CaseError, match="track.ballast_from_geometry.support_points"):
+        ttbi.Case.from_dict({"track": {"ballast_from_geometry": dict(GEOM, support_points=3)}})
+    with pytest.raises(ttbi.CaseError, match="track.ballast_from_geometry.depth_m"):
+        ttbi.Case.from_dict({"track": {"ballast_from_geometry": dict(GEOM, depth_m=-1.0)}})

@@ -78,16 +78,33 @@ def ballast_from_geometry(sleeper_spacing_m: float, *, density_kg_per_m3: float,
 @dataclass(frozen=True)
 class BallastGeometry:
     """The ``track.ballast_from_geometry`` table: the pyramid model's inputs (SI; angle in
-    degrees). ``resolve(sleeper_spacing_m)`` gives (mass kg, stiffness N/m) per rail support point."""
+    degrees) and ``support_points``, the rail support points per sleeper the 2D model lumps
+    (2: both rails, as ttbi lumps the rails' properties). ``per_support_point(sleeper_spacing_m)``
+    gives the pyramid's (mass kg, stiffness N/m) under one support point; ``per_sleeper`` those
+    times ``support_points``, which replace track.ballast_mass_kg and
+    track.ballast_stiffness_N_per_m. Note: the seed paper's Table 4 values (531.4 kg,
+    137.75 MN/m) are used per sleeper in its 2D model; set ``support_points = 1`` to follow that
+    convention."""
     density_kg_per_m3: float
     depth_m: float
     half_sleeper_effective_length_m: float
     sleeper_underside_width_m: float
     stress_angle_deg: float
     modulus_Pa: float
+    support_points: int = 2
 
-    def resolve(self, sleeper_spacing_m: float, path: str = "track.ballast_from_geometry") -> Tuple[float, float]:
-        return ballast_from_geometry(sleeper_spacing_m, path=path, **dataclasses.asdict(self))
+    def per_support_point(self, sleeper_spacing_m: float, path: str = "track.ballast_from_geometry") -> Tuple[float, float]:
+        kw = {k: v for k, v in dataclasses.asdict(self).items() if k != "support_points"}
+        return ballast_from_geometry(sleeper_spacing_m, path=path, **kw)
+
+    def per_sleeper(self, sleeper_spacing_m: float, path: str = "track.ballast_from_geometry") -> Tuple[float, float]:
+        m, k = self.per_support_point(sleeper_spacing_m, path)
+        return self.support_points * m, self.support_points * k
+
+    # kept for callers of the first version
+    resolve = per_support_point
 
     def validate(self, path: str = "track.ballast_from_geometry", sleeper_spacing_m: float = 0.6) -> None:
-        self.resolve(sleeper_spacing_m, path)
+        if isinstance(self.support_points, bool) or self.support_points not in (1, 2):
+            raise CaseError(f"{path}.support_points = {self.support_points!r}: must be 1 or 2")
+        self.per_support_point(sleeper_spacing_m, path)

@@ -91,7 +91,10 @@ class Track:
     (TTB-2D's variant) or ``none`` (wheels on the bridge beam). Off the bridge the chain is
     always the ballasted embankment: pad → sleeper → ballast → ballast mass → sub-ballast → ground.
     ``sleeper_offset_m``: distance of the first sleeper from each deck's left support (m); the
-    default (None) is half a spacing, so no sleeper stands on a support; TTB-2D's layout is 0."""
+    default (None) is half a spacing, so no sleeper stands on a support; TTB-2D's layout is 0.
+    ``ballast_from_geometry``: a table of the ballast pyramid model's inputs (``ttbi.ballast``,
+    the seed's eqs. 5–8); when given, its mass and stiffness replace ``ballast_mass_kg`` and
+    ``ballast_stiffness_N_per_m``."""
     preset: str = "ballasted"
     rail_E_Pa: float = presets.SEED_TRACK["rail_E_Pa"]
     rail_I_m4: float = presets.SEED_TRACK["rail_I_m4"]
@@ -111,12 +114,32 @@ class Track:
     under_sleeper_pad_stiffness_N_per_m: float = presets.SEED_TRACK["under_sleeper_pad_stiffness_N_per_m"]
     under_sleeper_pad_damping_Ns_per_m: float = presets.SEED_TRACK["under_sleeper_pad_damping_Ns_per_m"]
     extension_m: float = 10.0
+    ballast_from_geometry: Optional[Any] = None
+
+    def __post_init__(self):
+        g = self.ballast_from_geometry
+        if isinstance(g, dict):
+            from .ballast import BallastGeometry
+            object.__setattr__(self, "ballast_from_geometry", _build(BallastGeometry, "track.ballast_from_geometry", g))
+
+    @property
+    def ballast_mass_and_stiffness(self) -> Tuple[float, float]:
+        """(ballast mass kg, ballast stiffness N/m) per sleeper: from ``ballast_from_geometry``
+        (Zhai's pyramid model) when given, else the two fields."""
+        if self.ballast_from_geometry is not None:
+            return self.ballast_from_geometry.per_sleeper(self.sleeper_spacing_m)
+        return self.ballast_mass_kg, self.ballast_stiffness_N_per_m
 
     def validate(self, path: str = "track") -> None:
         choice(f"{path}.preset", self.preset, tuple(presets.TRACKS))
         integer_at_least(f"{path}.rail_elements_per_sleeper", self.rail_elements_per_sleeper, 1)
+        if self.ballast_from_geometry is not None:
+            from .ballast import BallastGeometry
+            if not isinstance(self.ballast_from_geometry, BallastGeometry):
+                raise CaseError(f"{path}.ballast_from_geometry = {self.ballast_from_geometry!r}: must be a table of the pyramid model's inputs")
+            self.ballast_from_geometry.validate(f"{path}.ballast_from_geometry", self.sleeper_spacing_m)
         for f in dataclasses.fields(self):
-            if f.name in ("preset", "rail_elements_per_sleeper", "sleeper_offset_m"):
+            if f.name in ("preset", "rail_elements_per_sleeper", "sleeper_offset_m", "ballast_from_geometry"):
                 continue
             v = getattr(self, f.name)
             if "damping" in f.name or f.name == "extension_m":

@@ -54,7 +54,8 @@ def _base_spec(case: Case) -> dict:
     """The spec without irregularity samples (those depend on the travel the core resolves)."""
     case.validate()
     t, s = case.track, case.solver
-    track = {f: getattr(t, f) for f in t.__dataclass_fields__}
+    track = {f: getattr(t, f) for f in t.__dataclass_fields__ if f != "ballast_from_geometry"}
+    track["ballast_mass_kg"], track["ballast_stiffness_N_per_m"] = t.ballast_mass_and_stiffness
     if track["sleeper_offset_m"] is None:
         track.pop("sleeper_offset_m")
     solver = dict(dt_s=s.dt_s, newmark_beta=s.newmark_beta, newmark_gamma=s.newmark_gamma, contact=s.contact,
