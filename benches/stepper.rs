@@ -83,7 +83,11 @@ fn peak_rss_mb() -> f64 {
 fn main() {
     let full = std::env::args().any(|a| a == "--bench");
     let mut c = Criterion::default().sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(4)).configure_from_args();
-    let models: Vec<(&str, Model)> = CASES.iter().map(|n| (*n, load(n))).collect();
+    // The smoke run (`cargo test`, an unoptimized build) only checks that every path runs: two
+    // cases, and its timings are labelled as not being performance figures.
+    let names: &[&str] = if full { CASES } else { &["seed_80", "scaling_2_cars"] };
+    let models: Vec<(&str, Model)> = names.iter().map(|n| (*n, load(n))).collect();
+    if !full { println!("stepper bench SMOKE RUN (debug build under `cargo test`): the timings below are not performance figures"); }
     if full {
         for (name, model) in &models {
             c.bench_function(&format!("passage/{name}"), |b| b.iter(|| run(model, false, &mut |_, _| true).unwrap()));
@@ -112,6 +116,6 @@ fn main() {
         println!("{:<26} {:>6} {:>7} {:>9.3} {:>10.0} {:>10.2}x {:>10.1}x {:>10.1} {:>12.1}", name, model.n_dof(), n_steps, per_step * n_steps as f64,
                  1.0 / per_step, per_step / solve_s, base_step_s / per_step, peak_rss_mb(), per_step / model.n_dof() as f64 * 1e9);
     }
-    if !full { println!("(smoke run: 256 steps per case; `cargo bench --bench stepper` for the figures)"); }
+    if !full { println!("(smoke run, debug build: 256 steps per case, times extrapolated; `cargo bench --bench stepper` for the figures)"); }
     ensemble_table(full);
 }

@@ -818,18 +818,21 @@ mod fault_tests {
     use crate::spec::ModelSpec;
 
     fn model(vehicle: &str, contact: &str) -> Model {
-        let kc = if vehicle.contains("moving_force") { "[]" } else { "[2e9]" };
         let json = format!(r#"{{
+          "schema_version": 2,
           "vehicles": [{vehicle}], "speed_mps": 25.0,
-          "track": {{"has_rail": false, "rail_E_Pa": 1, "rail_I_m4": 1, "rail_mass_per_length_kg_per_m": 1,
+          "track": {{"preset": "none", "rail_E_Pa": 1, "rail_I_m4": 1, "rail_mass_per_length_kg_per_m": 1,
                      "rail_damping_ratio": 0, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
-                     "embankment_chain": [], "bridge_chain": [], "deck_added_mass_kg_per_m": 0, "extension_m": 5}},
+                     "pad_stiffness_N_per_m": 1, "pad_damping_Ns_per_m": 0, "sleeper_mass_kg": 1, "ballast_mass_kg": 1,
+                     "ballast_stiffness_N_per_m": 1, "ballast_damping_Ns_per_m": 0, "subballast_stiffness_N_per_m": 1,
+                     "subballast_damping_Ns_per_m": 0, "under_sleeper_pad_stiffness_N_per_m": 1,
+                     "under_sleeper_pad_damping_Ns_per_m": 0, "extension_m": 5}},
           "decks": [{{"length_m": 30, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
                      "damping_ratio": 0.02, "elements_per_sleeper": 2,
                      "supports": [{{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}},
                                   {{"x_m": 30, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}}]}}],
-          "solver": {{"dt_s": 0.001, "contact": "{contact}", "hertz_coefficient_N_per_m1_5": 1.687e11,
-                      "contact_stiffness_N_per_m": {kc}, "approach_m": 3, "departure_m": 3, "free_vibration_s": 0}},
+          "solver": {{"dt_s": 0.001, "contact": "{contact}", "wheel_radius_m": 0.42,
+                      "contact_stiffness_N_per_m": 2e9, "approach_m": 3, "departure_m": 3, "free_vibration_s": 0}},
           "output": {{"sections_m": [15.0]}}
         }}"#);
         Model::build(ModelSpec::from_json(&json).unwrap()).unwrap()
@@ -881,7 +884,7 @@ mod fault_tests {
     fn loss_of_contact_is_counted_every_step() {
         // Against the recorded forces of the same run (recorded every step): steps 1..n with F <= 0.
         let mut m = model(SPRUNG, "hertz");
-        m.profile = crate::irregularity::Profile::new(&[-20.0, 10.0, 10.2, 10.4, 60.0], &[0.0, 0.0, 0.004, 0.0, 0.0]);
+        m.profile = crate::irregularity::Profile::new(&[-20.0, 10.0, 10.2, 10.4, 60.0], &[0.0, 0.0, 0.004, 0.0, 0.0], &[]);
         let out = run(&m, false, &mut |_, _| true).unwrap();
         let lost = out.records.contact_force[1..].iter().filter(|&&f| f <= 0.0).count();
         assert!(lost > 0, "the 4 mm bump must lift the wheel");
