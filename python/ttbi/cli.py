@@ -32,7 +32,7 @@ def summary_table(summary: dict, case: Case) -> str:
     cb = c.get("bridge") or {}
     if cb.get("max_force_N") is not None:
         rows.append(("contact force min / max on the bridge", f"{cb['min_force_N'] / 1e3:.2f} / {cb['max_force_N'] / 1e3:.2f} kN"))
-        rows.append(("max unloading dQ/Q on the bridge", f"{cb['max_unloading_ratio']:.3f}  (wheelset {cb['max_unloading']['wheelset'] + 1} at x = {cb['max_unloading']['x_m']:.2f} m)"))
+        rows.append(("max unloading dQ/Q on the bridge", f"{cb['max_unloading_ratio']:.3f}  (wheelset {cb['max_unloading']['wheelset']} at x = {cb['max_unloading']['x_m']:.2f} m)"))
         rows.append(("loss of contact on the bridge", "yes" + f" ({cb['loss_time_s'] * 1e3:.1f} ms)" if cb["loss_of_contact"] else "no"))
     rows.append(("contact force min / max, whole run", f"{c['min_force_N'] / 1e3:.2f} / {c['max_force_N'] / 1e3:.2f} kN"))
     rows.append(("loss of contact, whole run", "yes" + f" ({c['loss_time_s'] * 1e3:.1f} ms)" if c["loss_of_contact"] else "no"))
