@@ -60,70 +60,6 @@ impl Csc {
     }
 }
 
-/// M and C on their shared sparsity pattern (stored by rows; both are symmetric), for the
-/// Newmark right-hand side as one gather pass.
-#[derive(Debug, Clone)]
-pub struct MassDamping {
-    pub n: usize,
-    row_ptr: Vec<usize>,
-    col_idx: Vec<usize>,
-    m: Vec<f64>,
-    c: Vec<f64>,
-    q1: Vec<f64>,
-    q2: Vec<f64>,
-}
-
-impl MassDamping {
-    pub fn new(m: &Csc, c: &Csc) -> MassDamping {
-        // (row, col) order: a symmetric matrix's CSC by columns is its CSR by rows.
-        let mut t: Vec<(usize, usize, f64, f64)> = m.triplets().into_iter().map(|(i, j, v)| (i, j, v, 0.0)).collect();
-        t.extend(c.triplets().into_iter().map(|(i, j, v)| (i, j, 0.0, v)));
-        t.sort_by_key(|a| (a.0, a.1));
-        let n = m.n;
-        let mut row_ptr = vec![0usize; n + 1];
-        let (mut col_idx, mut mv, mut cv) = (Vec::new(), Vec::new(), Vec::new());
-        let mut last = None;
-        for (i, j, a, b) in t {
-            if last == Some((i, j)) {
-                *mv.last_mut().unwrap() += a;
-                *cv.last_mut().unwrap() += b;
-            } else {
-                col_idx.push(j);
-                mv.push(a);
-                cv.push(b);
-                row_ptr[i + 1] += 1;
-                last = Some((i, j));
-            }
-        }
-        for i in 0..n { row_ptr[i + 1] += row_ptr[i]; }
-        MassDamping { n, row_ptr, col_idx, m: mv, c: cv, q1: vec![0.0; n], q2: vec![0.0; n] }
-    }
-
-    /// y = M q1 + C q2 with q1 = a0 u + a2 v + a3 a and q2 = a1 u + a4 v + a5 a.
-    pub fn newmark_rhs(&mut self, nm: &crate::newmark::Newmark, u: &[f64], v: &[f64], a: &[f64], y: &mut [f64]) {
-        nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
-        let (q1, q2) = (&self.q1, &self.q2);
-        assert_eq!(y.len(), self.n, "right-hand side length");
-        // SAFETY: built in `new` from triplets of n × n matrices: row_ptr has n + 1
-        // non-decreasing entries ending at col_idx.len() == m.len() == c.len(), every column
-        // index is < n, and q1, q2, y have length n. Unchecked loads halve the cost of this
-        // gather, which is the largest part of a step after the solve.
-        unsafe {
-            for i in 0..self.n {
-                let (s, e) = (*self.row_ptr.get_unchecked(i), *self.row_ptr.get_unchecked(i + 1));
-                let mut acc = 0.0;
-                for k in s..e {
-                    let j = *self.col_idx.get_unchecked(k);
-                    acc += self.m.get_unchecked(k) * q1.get_unchecked(j) + self.c.get_unchecked(k) * q2.get_unchecked(j);
-                }
-                *y.get_unchecked_mut(i) = acc;
-            }
-        }
-    }
-
-    pub fn nnz(&self) -> usize { self.col_idx.len() }
-}
-
 /// Rayleigh coefficients (α, β) giving damping ratio ζ at circular frequencies ω1, ω2.
 pub fn rayleigh(zeta: f64, w1: f64, w2: f64) -> (f64, f64) {
     if zeta == 0.0 { return (0.0, 0.0); }
@@ -302,24 +238,6 @@ fn spring(a: Option<usize>, b: Option<usize>, k: f64, t: &mut Vec<(usize, usize,
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fused_rhs_equals_separate_products() {
-        let m = Csc::from_triplets(3, &[(0, 0, 2.0), (1, 1, 3.0), (0, 1, 0.5), (1, 0, 0.5), (2, 2, 1.0)]);
-        let c = Csc::from_triplets(3, &[(0, 0, 0.1), (2, 1, 0.2), (1, 2, 0.2), (2, 2, 0.3)]);
-        let mut md = MassDamping::new(&m, &c);
-        let nm = crate::newmark::Newmark::new(0.01, 0.25, 0.5);
-        let (u, v, a) = ([1.0, -2.0, 0.5], [0.3, 0.1, -0.7], [2.0, 1.0, -1.0]);
-        let mut q1 = [0.0; 3];
-        let mut q2 = [0.0; 3];
-        nm.predictors(&u, &v, &a, &mut q1, &mut q2);
-        let mut y_ref = vec![0.0; 3];
-        m.mul_add(1.0, &q1, &mut y_ref);
-        c.mul_add(1.0, &q2, &mut y_ref);
-        let mut y = vec![9.0; 3];
-        md.newmark_rhs(&nm, &u, &v, &a, &mut y);
-        for i in 0..3 { assert!((y[i] - y_ref[i]).abs() < 1e-12 * y_ref[i].abs().max(1.0)); }
-    }
 
     #[test]
     fn simply_supported_deck_frequencies_match_closed_form() {
