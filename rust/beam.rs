@@ -53,7 +53,8 @@ pub fn shape_dd(s: f64, l: f64) -> [f64; 4] {
     ]
 }
 
-/// Third derivatives d³N/dx³ (1/m²), constant along the element: shear V = -EI w'''.
+/// Third derivatives d³N/dx³ (1/m²), constant along the element: the recorded shear force is
+/// dM/dx = EI Σ N'''ᵢ qᵢ with M = EI w'' sagging positive (tests/test_verify_dynamics.py).
 pub fn shape_ddd(l: f64) -> [f64; 4] {
     let l3 = l * l * l;
     [12.0 / l3, 6.0 / (l * l), -12.0 / l3, 6.0 / (l * l)]
