@@ -365,7 +365,6 @@ def test_unhashable_name_in_a_case_file(toml_text, needle, tmp_path):
 
 
 # Found by benches/fuzz_case_loader.py.
-@needs_guard("arrays nested ~1000 deep raise RecursionError (in tomllib for a file, in config._coerce for a dict)")
 @pytest.mark.parametrize("door", ["case_file", "dict"])
 def test_deeply_nested_arrays(door, tmp_path):
     depth = 1000

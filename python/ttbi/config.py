@@ -30,6 +30,8 @@ def read_case_file(path) -> dict:
         raise CaseError(f"case file {path!r} is not valid TOML: {e}") from None
     except UnicodeDecodeError as e:
         raise CaseError(f"case file {path!r} is not UTF-8 text: {e}") from None
+    except RecursionError:
+        raise CaseError(f"case file {path!r}: arrays or tables nested too deep to be a case") from None
     irr = d.get("irregularity")
     if isinstance(irr, dict) and isinstance(irr.get("file"), str) and not os.path.isabs(irr["file"]):
         irr["file"] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), irr["file"]))

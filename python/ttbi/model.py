@@ -535,7 +535,12 @@ def _build(cls, path: str, table: Dict[str, Any], **fixed):
     """``cls(**table)`` with unknown keys refused and field errors given the table's path."""
     names = [n for n in _init_names(cls) if n not in fixed]
     _check_keys(path, table, names)
-    kwargs = {k: _coerce(v) for k, v in table.items()}
+    kwargs = {}
+    for k, v in table.items():
+        try:
+            kwargs[k] = _coerce(v)
+        except RecursionError:
+            raise CaseError(f"{path}.{k}: arrays nested too deep to be a value") from None
     kwargs.update(fixed)
     try:
         return cls(**kwargs)
@@ -589,6 +594,13 @@ def irregularity_from_dict(t: Dict[str, Any]) -> Irregularity:
 
 def case_from_dict(d: Dict[str, Any]) -> Case:
     """Build a Case from the content of a case file (a dict of tables)."""
+    try:
+        return _case_from_dict(d)
+    except RecursionError:
+        raise CaseError("case: arrays or tables nested too deep to be a case") from None
+
+
+def _case_from_dict(d: Dict[str, Any]) -> Case:
     _check_keys("case", d, TABLES)
     return Case(
         train=train_from_dict(d.get("train", {})),
