@@ -32,7 +32,22 @@ pub use spec::ModelSpec;
 
 /// Build and run a model from its JSON spec; `progress(step, total)` returning false stops it.
 pub fn simulate_json(spec_json: &str, full_field: bool, progress: stepper::Progress) -> Result<stepper::RunOutput> {
-    let spec = ModelSpec::from_json(spec_json)?;
+    simulate_spec(spec_from(spec_json, None)?, full_field, progress)
+}
+
+/// Parse and validate a spec; `profile`, when given, replaces its irregularity samples (the
+/// bindings pass them as arrays, not JSON lists) and is validated with it.
+pub fn spec_from(spec_json: &str, profile: Option<spec::IrregularitySpec>) -> Result<ModelSpec> {
+    let mut spec = ModelSpec::from_json(spec_json)?;
+    if let Some(p) = profile {
+        spec.irregularity = p;
+        spec.validate()?;
+    }
+    Ok(spec)
+}
+
+/// Build and run a validated spec.
+pub fn simulate_spec(spec: ModelSpec, full_field: bool, progress: stepper::Progress) -> Result<stepper::RunOutput> {
     let model = Model::build(spec)?;
     stepper::run(&model, full_field, progress)
 }
@@ -41,8 +56,13 @@ pub fn simulate_json(spec_json: &str, full_field: bool, progress: stepper::Progr
 /// run them, grouped into lockstep ensembles where they share the infrastructure. An error
 /// carries the index of the spec it belongs to.
 pub fn simulate_many_json(specs: &[String], full_field: bool, progress: stepper::Progress) -> std::result::Result<Vec<stepper::RunOutput>, stepper::MemberError> {
-    let models = specs.iter().enumerate()
-        .map(|(i, s)| ModelSpec::from_json(s).and_then(Model::build).map_err(|e| (i, e)))
+    simulate_many_with_profiles(specs, (0..specs.len()).map(|_| None).collect(), full_field, progress)
+}
+
+/// As `simulate_many_json`, with the irregularity samples of each spec given as arrays.
+pub fn simulate_many_with_profiles(specs: &[String], profiles: Vec<Option<spec::IrregularitySpec>>, full_field: bool, progress: stepper::Progress) -> std::result::Result<Vec<stepper::RunOutput>, stepper::MemberError> {
+    let models = specs.iter().zip(profiles).enumerate()
+        .map(|(i, (s, p))| spec_from(s, p).and_then(Model::build).map_err(|e| (i, e)))
         .collect::<std::result::Result<Vec<Model>, _>>()?;
     ensemble::run_many(&models, full_field, progress)
 }

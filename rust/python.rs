@@ -4,7 +4,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -68,10 +68,20 @@ fn detached<T: Send>(py: Python<'_>, progress: Option<Py<PyAny>>, job: impl FnOn
 /// Run a simulation. `spec_json`: the resolved model (see rust/spec.rs). `progress`: optional
 /// callable(step, total) called about every 256 steps from the stepping thread.
 #[pyfunction]
-#[pyo3(signature = (spec_json, full_field=false, progress=None))]
-fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
-    let out = detached(py, progress, move |cb| crate::simulate_json(&spec_json, full_field, cb))?.map_err(to_py_err)?;
+#[pyo3(signature = (spec_json, full_field=false, progress=None, profile=None))]
+fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress: Option<Py<PyAny>>, profile: Option<Profile<'py>>) -> PyResult<Bound<'py, PyDict>> {
+    let profile = profile.map(irregularity);
+    let out = detached(py, progress, move |cb| {
+        crate::spec_from(&spec_json, profile).and_then(|spec| crate::simulate_spec(spec, full_field, cb))
+    })?.map_err(to_py_err)?;
     output_dict(py, out, full_field)
+}
+
+/// Irregularity samples as arrays: (x_m, r_m, slope); slope empty for linear interpolation.
+type Profile<'py> = (PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>);
+
+fn irregularity(p: Profile<'_>) -> crate::spec::IrregularitySpec {
+    crate::spec::IrregularitySpec { x_m: p.0.as_array().to_vec(), r_m: p.1.as_array().to_vec(), slope: p.2.as_array().to_vec() }
 }
 
 /// Run many simulations, in lockstep ensembles where their effective infrastructure matrices
@@ -79,9 +89,14 @@ fn simulate<'py>(py: Python<'py>, spec_json: String, full_field: bool, progress:
 /// `progress(steps done, total)` counts the steps of all runs. An error names the spec index
 /// ("case i: ...").
 #[pyfunction]
-#[pyo3(signature = (spec_jsons, full_field=false, progress=None))]
-fn simulate_many<'py>(py: Python<'py>, spec_jsons: Vec<String>, full_field: bool, progress: Option<Py<PyAny>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let outs = detached(py, progress, move |cb| crate::simulate_many_json(&spec_jsons, full_field, cb))?;
+#[pyo3(signature = (spec_jsons, full_field=false, progress=None, profiles=None))]
+fn simulate_many<'py>(py: Python<'py>, spec_jsons: Vec<String>, full_field: bool, progress: Option<Py<PyAny>>, profiles: Option<Vec<Profile<'py>>>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let profiles: Vec<Option<crate::spec::IrregularitySpec>> = match profiles {
+        Some(p) if p.len() == spec_jsons.len() => p.into_iter().map(|p| Some(irregularity(p))).collect(),
+        Some(p) => return Err(PyValueError::new_err(format!("profiles: {} given for {} specs", p.len(), spec_jsons.len()))),
+        None => (0..spec_jsons.len()).map(|_| None).collect(),
+    };
+    let outs = detached(py, progress, move |cb| crate::simulate_many_with_profiles(&spec_jsons, profiles, full_field, cb))?;
     let outs = outs.map_err(|(i, e)| to_py_err_in(e, &format!("case {i}: ")))?;
     outs.into_iter().map(|o| output_dict(py, o, full_field)).collect()
 }

@@ -35,13 +35,14 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
     for i, c in enumerate(cases):
         if not isinstance(c, Case):
             raise CaseError(f"simulate_many(cases): case {i}: expected a ttbi.Case, got {type(c).__name__}")
-    specs, facts = [], []
+    specs, profiles, facts = [], [], []
     for i, c in enumerate(cases):
         try:
-            spec, f = prepare(c)
+            spec, profile, f = prepare(c)
         except CaseError as e:
             raise CaseError(f"case {i}: {e}") from None
         specs.append(spec)
+        profiles.append(profile)
         facts.append(f)
     results: List[Optional[Result]] = [None] * len(cases)
     t0 = time.perf_counter()
@@ -56,7 +57,7 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
             def cb(done, total, _off=offset):
                 progress(_off + done, _off + total)
         try:
-            raws = _core.simulate_many([json.dumps(specs[i]) for i in idx], full, cb)
+            raws = _core.simulate_many([json.dumps(specs[i]) for i in idx], full, cb, [profiles[i] for i in idx])
         except (CaseError, DivergenceError) as e:
             # "case j: ..." names the index within this call: name the caller's index.
             msg = str(e)
@@ -70,6 +71,6 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
         offset += sum(int(r["info"]["n_steps"]) for r in raws)
     wall = (time.perf_counter() - t0) / max(len(cases), 1)
     out = []
-    for c, spec, f, raw in zip(cases, specs, facts, results):
-        out.append(wrap_result(c, spec, f, raw, wall))
+    for c, profile, f, raw in zip(cases, profiles, facts, results):
+        out.append(wrap_result(c, profile, f, raw, wall))
     return out

@@ -542,6 +542,11 @@ def _build(cls, path: str, table: Dict[str, Any], **fixed):
         except RecursionError:
             raise CaseError(f"{path}.{k}: arrays nested too deep to be a value") from None
     kwargs.update(fixed)
+    required = [f.name for f in dataclasses.fields(cls) if f.init and f.default is dataclasses.MISSING
+                and f.default_factory is dataclasses.MISSING]
+    missing = [k for k in required if k not in kwargs]
+    if missing:
+        raise CaseError(f"{path}: missing {', '.join(missing)} (required keys: {', '.join(required)})")
     try:
         return cls(**kwargs)
     except CaseError as e:

@@ -112,12 +112,22 @@ def _resolve_spec(case: Case, spec: dict) -> dict:
     return json.loads(_core_call(case, _core.resolve, json.dumps(spec)))
 
 
+def irregularity_samples(case: Case, facts: dict):
+    """(x_m, r_m, slope) arrays of the profile over the wheels' travel the core resolved (slope
+    empty for linear interpolation); empty arrays for a smooth track."""
+    x, r = profile_for(case.irregularity, tuple(facts["wheel_travel_m"]))
+    f = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+    return f(x), f(r), f(slopes_for(case.irregularity, x, r))
+
+
 def build_spec(case: Case, facts: Optional[dict] = None) -> dict:
-    """The resolved model as the Rust core reads it (rust/spec.rs), irregularity included."""
+    """The resolved model as the Rust core reads it (rust/spec.rs), irregularity samples included
+    as JSON lists — for callers of the core without the Python layer (benches/make_fixtures.py);
+    ``simulate`` passes the samples as arrays instead."""
     spec = _base_spec(case)
     facts = _resolve_spec(case, spec) if facts is None else facts
-    x, r = profile_for(case.irregularity, tuple(facts["wheel_travel_m"]))
-    spec["irregularity"] = dict(x_m=x.tolist(), r_m=r.tolist(), slope=slopes_for(case.irregularity, x, r).tolist())
+    x, r, m = irregularity_samples(case, facts)
+    spec["irregularity"] = dict(x_m=x.tolist(), r_m=r.tolist(), slope=m.tolist())
     return spec
 
 
@@ -140,20 +150,21 @@ def check_time_step(case: Case, facts: dict) -> None:
 
 
 def prepare(case: Case):
-    """(spec, facts) of a case: validated, resolved, irregularity generated; nothing run."""
+    """(spec, profile, facts) of a case: validated, resolved, irregularity generated; nothing
+    run. ``spec`` is the JSON-able model without the samples, ``profile`` the (x, r, slope)
+    arrays the core takes beside it."""
     if not isinstance(case, Case):
         raise CaseError(f"expected a ttbi.Case, got {type(case).__name__}")
-    base = _base_spec(case)
-    facts = _resolve_spec(case, base)
-    spec = build_spec(case, facts)
+    spec = _base_spec(case)
+    facts = _resolve_spec(case, spec)
+    profile = irregularity_samples(case, facts)
     check_time_step(case, facts)
-    return spec, facts
+    return spec, profile, facts
 
 
-def wrap_result(case: Case, spec: dict, facts: dict, raw: dict, wall_time_s: float) -> Result:
+def wrap_result(case: Case, profile, facts: dict, raw: dict, wall_time_s: float) -> Result:
     """The Result of one run from the core's raw output."""
-    raw["profile_x"] = np.asarray(spec["irregularity"]["x_m"])
-    raw["profile_r"] = np.asarray(spec["irregularity"]["r_m"])
+    raw["profile_x"], raw["profile_r"] = profile[0], profile[1]
     raw["wheel_interacts"] = np.asarray(facts["wheel_interacts"], dtype=bool)
     return Result(case=case, raw=raw, wall_time_s=wall_time_s, facts=facts)
 
@@ -164,7 +175,7 @@ def simulate(case: Optional[Case] = None, *, progress: Optional[Callable[[int, i
     computation), ``DivergenceError`` (a ``RuntimeError``) when the run diverges, naming the
     time, step and wheelset, ``KeyboardInterrupt`` on Ctrl-C."""
     case = Case() if case is None else case
-    spec, facts = prepare(case)
+    spec, profile, facts = prepare(case)
     t0 = time.perf_counter()
-    raw = _core_call(case, _core.simulate, json.dumps(spec), case.output.full_field, progress)
-    return wrap_result(case, spec, facts, raw, time.perf_counter() - t0)
+    raw = _core_call(case, _core.simulate, json.dumps(spec), case.output.full_field, progress, profile)
+    return wrap_result(case, profile, facts, raw, time.perf_counter() - t0)
