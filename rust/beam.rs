@@ -41,6 +41,13 @@ pub fn shape(s: f64, l: f64) -> [f64; 4] {
     ]
 }
 
+/// First derivatives dN/dx (1/m for the w terms, 1 for the θ terms) at `s`: slope = Σ N'_i q_i.
+pub fn shape_d(s: f64, l: f64) -> [f64; 4] {
+    let x = s / l;
+    let x2 = x * x;
+    [(-6.0 * x + 6.0 * x2) / l, 1.0 - 4.0 * x + 3.0 * x2, (6.0 * x - 6.0 * x2) / l, 3.0 * x2 - 2.0 * x]
+}
+
 /// Second derivatives d²N/dx² (1/m) at `s`: curvature = Σ N''_i q_i.
 pub fn shape_dd(s: f64, l: f64) -> [f64; 4] {
     let x = s / l;
@@ -63,6 +70,24 @@ pub fn shape_ddd(l: f64) -> [f64; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_derivatives_are_the_slope_of_the_shape_functions() {
+        // Central difference of N over h = 1e-6 l: truncation ~ h^2 times the third derivative
+        // (1e-12), round-off ~ eps / h (1e-9): tolerance 1e-6.
+        let l = 0.3;
+        for &s in &[0.01f64, 0.07, 0.15, 0.29] {
+            let h = 1e-6 * l;
+            let (a, b) = (shape((s - h).max(0.0), l), shape((s + h).min(l), l));
+            let span = (s + h).min(l) - (s - h).max(0.0);
+            let d = shape_d(s, l);
+            for i in 0..4 { assert!((d[i] - (b[i] - a[i]) / span).abs() < 1e-6, "s = {s}, i = {i}"); }
+        }
+        // At the nodes the slope is the rotation DOF alone: N2'(0) = 1, N4'(l) = 1, the others 0.
+        assert_eq!(shape_d(0.0, l), [0.0, 1.0, 0.0, 0.0]);
+        let e = shape_d(l, l);
+        assert!(e[0].abs() < 1e-12 && e[1].abs() < 1e-15 && e[2].abs() < 1e-12 && (e[3] - 1.0).abs() < 1e-15);
+    }
 
     fn quad(f: impl Fn(f64) -> f64, l: f64) -> f64 {
         // 5-point Gauss–Legendre: exact for polynomials to degree 9.

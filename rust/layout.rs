@@ -352,6 +352,34 @@ impl Layout {
         k
     }
 
+    /// Both ends of every deck, in order: (x, displacement functional, rotation functional);
+    /// the displacement is empty at a rigid support (it is zero there).
+    pub fn deck_ends(&self) -> Vec<(f64, Functional, Functional)> {
+        let mut out = Vec::new();
+        for dk in &self.decks {
+            for k in [0, dk.nodes_x.len() - 1] {
+                let w: Functional = dk.w_dof[k].map(|d| vec![(d, 1.0)]).unwrap_or_default();
+                out.push((dk.x_start + dk.nodes_x[k], w, vec![(dk.t_dof[k], 1.0)]));
+            }
+        }
+        out
+    }
+
+    /// The slope dw/dx (rad) of the deck at x as a functional (continuous at nodes).
+    pub fn deck_rotation(&self, x: f64) -> Option<Functional> {
+        for dk in &self.decks {
+            let r = x - dk.x_start;
+            let l = *dk.nodes_x.last().unwrap();
+            if r < -1e-9 || r > l + 1e-9 { continue; }
+            let ne = dk.n_elements();
+            let e = dk.nodes_x.partition_point(|&xn| xn <= r).saturating_sub(1).min(ne - 1);
+            let le = dk.nodes_x[e + 1] - dk.nodes_x[e];
+            let d = beam::shape_d((r - dk.nodes_x[e]).clamp(0.0, le), le);
+            return Some(dk.element_dofs(e).iter().zip(d).filter_map(|(dof, c)| dof.map(|i| (i, c))).collect());
+        }
+        None
+    }
+
     /// Deck section at x (from the first deck's start): displacement and bending-moment
     /// functionals. At an interior node the curvature is the mean of the two elements.
     pub fn deck_section(&self, x: f64) -> Option<(Functional, Functional, Functional)> {

@@ -119,6 +119,11 @@ fn output_dict<'py>(py: Python<'py>, out: RunOutput, full_field: bool) -> PyResu
     d.set_item("section_acceleration", mat(py, r.section_acc, n, ns)?)?;
     d.set_item("section_moment", mat(py, r.section_moment, n, ns)?)?;
     d.set_item("section_shear", mat(py, r.section_shear, n, ns)?)?;
+    d.set_item("section_rotation", mat(py, r.section_rotation, n, ns)?)?;
+    let ne = out.end_x.len();
+    d.set_item("deck_end_x", PyArray1::from_vec(py, out.end_x))?;
+    d.set_item("deck_end_displacement", mat(py, r.end_disp, n, ne)?)?;
+    d.set_item("deck_end_rotation", mat(py, r.end_rotation, n, ne)?)?;
     d.set_item("vehicle_displacement", mat(py, r.z, n, nz)?)?;
     d.set_item("vehicle_velocity", mat(py, r.z_vel, n, nz)?)?;
     d.set_item("vehicle_acceleration", mat(py, r.z_acc, n, nz)?)?;

@@ -7,6 +7,8 @@ use crate::layout::Functional;
 pub struct Section {
     pub x: f64,
     pub disp: Functional,
+    /// Slope dw/dx (rad).
+    pub rotation: Functional,
     pub moment: Functional,
     pub shear: Functional,
 }
@@ -28,6 +30,11 @@ pub struct Records {
     pub section_acc: Vec<f64>,
     pub section_moment: Vec<f64>,
     pub section_shear: Vec<f64>,
+    /// Deck slope at the sections (n_rec × n_sections), rad.
+    pub section_rotation: Vec<f64>,
+    /// Both ends of every deck (n_rec × 2 n_decks): displacement (m) and rotation (rad).
+    pub end_disp: Vec<f64>,
+    pub end_rotation: Vec<f64>,
     /// Vehicle DOFs (n_rec × n_z).
     pub z: Vec<f64>,
     pub z_vel: Vec<f64>,
@@ -62,7 +69,7 @@ impl StateView<'_> {
 
 impl Records {
     #[allow(clippy::too_many_arguments)]
-    pub fn record(&mut self, t: f64, sections: &[Section], st: StateView, f: &[f64], rail: &[f64], irr: &[f64], wx: &[f64], z: &[f64], zv: &[f64], za: &[f64], full: bool) {
+    pub fn record(&mut self, t: f64, sections: &[Section], ends: &[Section], st: StateView, f: &[f64], rail: &[f64], irr: &[f64], wx: &[f64], z: &[f64], zv: &[f64], za: &[f64], full: bool) {
         self.n_rec += 1;
         self.t.push(t);
         self.contact_force.extend_from_slice(f);
@@ -75,6 +82,11 @@ impl Records {
             self.section_acc.push(st.apply(&s.disp, st.a));
             self.section_moment.push(st.apply(&s.moment, st.u));
             self.section_shear.push(st.apply(&s.shear, st.u));
+            self.section_rotation.push(st.apply(&s.rotation, st.u));
+        }
+        for s in ends {
+            self.end_disp.push(st.apply(&s.disp, st.u));
+            self.end_rotation.push(st.apply(&s.rotation, st.u));
         }
         self.z.extend_from_slice(z);
         self.z_vel.extend_from_slice(zv);
@@ -86,16 +98,17 @@ impl Records {
     }
     /// Reserve every buffer for `n_rec` records (so recording never reallocates); an
     /// allocation failure or a size overflow is an error naming the size asked for.
-    pub fn reserve(&mut self, n_rec: usize, n_w: usize, n_s: usize, n_z: usize, n_full: usize) -> Result<()> {
-        let per_rec = 1 + 4 * n_w + 5 * n_s + 3 * n_z + 2 * n_full;
+    pub fn reserve(&mut self, n_rec: usize, n_w: usize, n_s: usize, n_ends: usize, n_z: usize, n_full: usize) -> Result<()> {
+        let per_rec = 1 + 4 * n_w + 6 * n_s + 2 * n_ends + 3 * n_z + 2 * n_full;
         let too_big = || TtbiError::InvalidInput(format!(
             "the recorded histories need {n_rec} records × {per_rec} values ({:.3e} bytes), more than can be allocated: \
              raise solver.record_every, shorten the run or turn off output.full_field", n_rec as f64 * per_rec as f64 * 8.0));
         let sized = |len: usize| n_rec.checked_mul(len).ok_or_else(too_big);
-        let (nw, ns, nz, nf) = (sized(n_w)?, sized(n_s)?, sized(n_z)?, sized(n_full)?);
+        let (nw, ns, ne, nz, nf) = (sized(n_w)?, sized(n_s)?, sized(n_ends)?, sized(n_z)?, sized(n_full)?);
         self.t.try_reserve_exact(n_rec).map_err(|_| too_big())?;
         for v in [&mut self.contact_force, &mut self.rail_displacement, &mut self.irregularity, &mut self.wheel_x] { v.try_reserve_exact(nw).map_err(|_| too_big())?; }
-        for v in [&mut self.section_disp, &mut self.section_vel, &mut self.section_acc, &mut self.section_moment, &mut self.section_shear] { v.try_reserve_exact(ns).map_err(|_| too_big())?; }
+        for v in [&mut self.section_disp, &mut self.section_vel, &mut self.section_acc, &mut self.section_moment, &mut self.section_shear, &mut self.section_rotation] { v.try_reserve_exact(ns).map_err(|_| too_big())?; }
+        for v in [&mut self.end_disp, &mut self.end_rotation] { v.try_reserve_exact(ne).map_err(|_| too_big())?; }
         for v in [&mut self.z, &mut self.z_vel, &mut self.z_acc] { v.try_reserve_exact(nz).map_err(|_| too_big())?; }
         for v in [&mut self.full_u, &mut self.full_v] { v.try_reserve_exact(nf).map_err(|_| too_big())?; }
         Ok(())
@@ -112,11 +125,11 @@ mod tests {
         // address space cannot hold (2^40 records × 16 wheels × 8 B = 128 TiB) both come back
         // as an InvalidInput naming the fix; a normal size reserves exactly.
         let mut r = Records::default();
-        assert!(matches!(r.reserve(usize::MAX / 2, 16, 3, 40, 0), Err(TtbiError::InvalidInput(m)) if m.contains("record_every")));
+        assert!(matches!(r.reserve(usize::MAX / 2, 16, 3, 2, 40, 0), Err(TtbiError::InvalidInput(m)) if m.contains("record_every")));
         let mut r = Records::default();
-        assert!(matches!(r.reserve(1 << 40, 16, 3, 40, 0), Err(TtbiError::InvalidInput(_))));
+        assert!(matches!(r.reserve(1 << 40, 16, 3, 2, 40, 0), Err(TtbiError::InvalidInput(_))));
         let mut r = Records::default();
-        r.reserve(100, 16, 3, 40, 2778).unwrap();
+        r.reserve(100, 16, 3, 2, 40, 2778).unwrap();
         assert!(r.contact_force.capacity() >= 1600 && r.full_u.capacity() >= 277_800);
     }
 }

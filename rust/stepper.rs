@@ -115,6 +115,8 @@ pub struct RunOutput {
     pub records: Records,
     pub info: RunInfo,
     pub section_x: Vec<f64>,
+    /// x (m) of both ends of every deck, in deck order (left, right, left, right, ...).
+    pub end_x: Vec<f64>,
     pub dof_names: Vec<String>,
     pub body_dofs: Vec<usize>,
     pub wheel_offsets: Vec<f64>,
@@ -223,6 +225,8 @@ pub struct Stepper<'a> {
     full_field: bool,
     khv_inv: Vec<DMatrix<f64>>,
     sections: Vec<Section>,
+    /// Both ends of every deck (displacement and rotation recorded).
+    ends: Vec<Section>,
     z: Vec<f64>,
     zv: Vec<f64>,
     za: Vec<f64>,
@@ -277,8 +281,11 @@ impl<'a> Stepper<'a> {
         let mut sections = Vec::new();
         for &x in &spec.output.sections_m {
             let (disp, moment, shear) = model.layout.deck_section(x).ok_or_else(|| TtbiError::InvalidInput(format!("output.sections_m: x = {x} m is not on a deck (0..{} m)", spec.total_deck_length())))?;
-            sections.push(Section { x, disp, moment, shear });
+            let rotation = model.layout.deck_rotation(x).unwrap_or_default();
+            sections.push(Section { x, disp, rotation, moment, shear });
         }
+        let ends: Vec<Section> = model.layout.deck_ends().into_iter()
+            .map(|(x, disp, rotation)| Section { x, disp, rotation, moment: vec![], shear: vec![] }).collect();
 
         // Initial state: static equilibrium at the start position (DESIGN §2), optionally with the
         // velocities of that equilibrium as it moves with the train.
@@ -321,9 +328,9 @@ impl<'a> Stepper<'a> {
         let force_scale = fg.iter().map(|x| x.abs()).sum::<f64>().max(st.f.iter().map(|x| x.abs()).sum::<f64>()).max(1.0);
         let n_steps = model.n_steps;
         let mut rec = Records::default();
-        rec.reserve(n_steps / spec.solver.record_every + 1, nw, sections.len(), nz, if full_field { n } else { 0 })?;
+        rec.reserve(n_steps / spec.solver.record_every + 1, nw, sections.len(), ends.len(), nz, if full_field { n } else { 0 })?;
         let mut s = Stepper {
-            model, nm, full_field, khv_inv, sections, z, zv, za, z_new: vec![0.0; nz], rv: vec![0.0; nz],
+            model, nm, full_field, khv_inv, sections, ends, z, zv, za, z_new: vec![0.0; nz], rv: vec![0.0; nz],
             q1z: DVector::zeros(nz), q2z: DVector::zeros(nz), fg,
             f: cw.iter().map(|&w| st.f[w]).collect(), f_all: st.f.clone(),
             newton: ContactNewton::new(nc), newton_tol: spec.solver.newton_tolerance * force_scale,
@@ -477,7 +484,7 @@ impl<'a> Stepper<'a> {
             self.irr[w] = model.profile.at(x, &mut self.hints[w]);
             self.rail[w] = st.apply(&self.funcs[w][..self.nfun[w]], st.u);
         }
-        self.rec.record(t, &self.sections, st, &self.f_all, &self.rail, &self.irr, &self.wx, &self.z, &self.zv, &self.za, self.full_field);
+        self.rec.record(t, &self.sections, &self.ends, st, &self.f_all, &self.rail, &self.irr, &self.wx, &self.z, &self.zv, &self.za, self.full_field);
     }
 
     /// x (m) of the rearmost interacting wheel at time t.
@@ -507,6 +514,7 @@ impl<'a> Stepper<'a> {
                 setup_s: self.setup_s + shared.setup_s, stepping_s, ensemble_size,
             },
             section_x: self.sections.iter().map(|s| s.x).collect(),
+            end_x: self.ends.iter().map(|s| s.x).collect(),
             dof_names,
             body_dofs,
             wheel_offsets: model.wheels.iter().map(|w| w.offset).collect(),

@@ -193,3 +193,33 @@ def test_a_case_is_immutable_and_hashable_shapes_included():
     with pytest.raises(dataclasses.FrozenInstanceError):
         case.irregularity.shapes[0].depth_m = 1.0
     assert ttbi.Case.from_dict(case.to_dict()) == case
+
+
+# ------------------------------------------------------------------ rotations
+def test_deck_rotation_at_sections_and_ends_matches_the_closed_form():
+    """A static 100 kN force at a = 10 m on the bare 30 m seed deck (track none, t = 0 sample):
+    slope of a simply supported beam, upward w positive, load downward: at the left end
+    θ_A = −P b (L² − b²) / (6 L EI) (b = L − a), at the right end θ_B = +P a (L² − a²) / (6 L EI),
+    and inside the span the derivative of the closed-form deflection (written out below). Hermite
+    elements are exact for point loads at nodes: tolerance 1e-9 of |θ_A| (round-off)."""
+    P, a, L = 1e5, 10.0, 30.0
+    EI = SEED_DECK.E_Pa * SEED_DECK.I_m4
+    res = ttbi.simulate(ttbi.Case(train=one_force(P), track=ttbi.Track(preset="none"),
+                                  output=ttbi.Output(sections_m=(5.0, 20.0)),
+                                  solver=ttbi.Solver(dt_s=0.0025, approach_m=-a, departure_m=0.0)))
+    b = L - a
+    th_a = -P * b * (L**2 - b**2) / (6 * L * EI)
+    th_b = P * a * (L**2 - a**2) / (6 * L * EI)
+
+    def slope(x):
+        # w(x) = -P b x (L² - b² - x²) / (6 L EI) for x <= a (and the mirror for x >= a).
+        if x <= a:
+            return -P * b * (L**2 - b**2 - 3 * x**2) / (6 * L * EI)
+        xr = L - x
+        return P * a * (L**2 - a**2 - 3 * xr**2) / (6 * L * EI)
+    end = res.bridge.end_rotation[0]
+    assert res.bridge.end_x_m.tolist() == [0.0, 30.0]
+    assert abs(end[0] - th_a) < 1e-9 * abs(th_a) and abs(end[1] - th_b) < 1e-9 * abs(th_a)
+    for x in (5.0, 20.0):
+        assert abs(res.bridge.rotation(x)[0] - slope(x)) < 1e-9 * abs(th_a)
+    assert np.all(res.bridge.end_displacement == 0.0)  # rigid bearings

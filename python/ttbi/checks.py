@@ -300,6 +300,38 @@ def _end_rotation_and_step(res, chk) -> Dict[str, dict]:
     step_lim = chk.deck_end_step_limit_m if chk.deck_end_step_limit_m is not None else (0.003 if v_kmh <= 160 else 0.002)
     src_s = "EN 1991-2 6.5.4.5.2(2): vertical deck-end step vs adjacent deck/abutment, 3 mm (<= 160 km/h), 2 mm above" \
         if chk.deck_end_step_limit_m is None else "checks.deck_end_step_limit_m"
+    br = res.bridge
+    if br.end_x_m.size and np.isfinite(br.end_rotation).all():
+        # The core records w and the slope at both ends of every deck (rigid or elastic bearings).
+        theta_t = np.abs(br.end_rotation)
+        k = int(np.argmax(theta_t.max(axis=0)))
+        th = float(theta_t.max())
+        lim = chk.deck_end_rotation_limit_rad
+        out = {"deck_end_rotation": _check(th, lim, None if lim is None else th <= lim, src_r, "rad", support_m=float(br.end_x_m[k]))}
+        # The step between the ends that meet at a joint (or an end and the abutment): their
+        # displacement difference, plus the overhang times their rotations (bearing axis to end).
+        a = chk.deck_end_overhang_m
+        steps = []
+        ends = list(zip(br.end_x_m, br.end_displacement.T, br.end_rotation.T))
+        for j, (x, w, r) in enumerate(ends):
+            right_end = j % 2 == 1
+            tip = w + (a * r if right_end else -a * r)
+            partner = None
+            if right_end and j + 1 < len(ends) and abs(ends[j + 1][0] - x) < 1e-6:
+                x2, w2, r2 = ends[j + 1]
+                partner = w2 - a * r2
+            steps.append(np.abs(tip - (partner if partner is not None else 0.0)).max())
+        step = float(max(steps)) if steps else 0.0
+        if b.support_vertical_stiffness_N_per_m is None and a == 0.0:
+            # Rigid bearings at the deck ends and no overhang: the model has no step by
+            # construction; a pass would only hide the overhang the user has not given.
+            out["deck_end_vertical_step"] = _check(None, step_lim, None, src_s, "m",
+                                                   note="rigid supports at the deck ends: set checks.deck_end_overhang_m "
+                                                        "(bearing axis to deck end) to evaluate the step")
+        else:
+            out["deck_end_vertical_step"] = _check(step, step_lim, step <= step_lim, src_s, "m",
+                                                   method="deck ends' w ± deck_end_overhang_m × slope, against the adjacent deck end or the abutment (0)")
+        return out
     secs = res.bridge.sections_m
     if b.support_vertical_stiffness_N_per_m is not None:
         note = "elastic supports: the support displacement is not recorded (the core should record deck-end w and theta)"

@@ -16,9 +16,14 @@ from .model import Case
 class BridgeResponse:
     """Deck response at the recorded sections (x in m from the first deck's start)."""
 
-    def __init__(self, sections_m, disp, vel, acc, moment, shear):
+    def __init__(self, sections_m, disp, vel, acc, moment, shear, rotation=None, end_x=None, end_disp=None, end_rotation=None):
         self.sections_m = np.asarray(sections_m)
         self._d, self._v, self._a, self._m, self._s = disp, vel, acc, moment, shear
+        self._r = rotation if rotation is not None else np.full_like(disp, np.nan)
+        # Both ends of every deck, in deck order (left, right, ...): x (m), w (m), slope (rad).
+        self.end_x_m = np.asarray(end_x if end_x is not None else np.zeros(0))
+        self.end_displacement = np.asarray(end_disp) if end_disp is not None else np.zeros((disp.shape[0], 0))
+        self.end_rotation = np.asarray(end_rotation) if end_rotation is not None else np.zeros((disp.shape[0], 0))
 
     def _col(self, x: float) -> int:
         if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
@@ -41,6 +46,10 @@ class BridgeResponse:
     def acceleration(self, x: float) -> np.ndarray:
         """Vertical deck acceleration (m/s²) at section x."""
         return self._a[:, self._col(x)]
+
+    def rotation(self, x: float) -> np.ndarray:
+        """Deck slope dw/dx (rad, positive when the deck rises in +x) at section x."""
+        return self._r[:, self._col(x)]
 
     def bending_moment(self, x: float) -> np.ndarray:
         """Bending moment EI w'' (N m, sagging positive) at section x."""
@@ -102,7 +111,9 @@ class Result:
         self.wheel_offsets_m: np.ndarray = raw["wheel_offsets"]
         self.static_contact_force: np.ndarray = raw["static_contact_force"]
         self.bridge = BridgeResponse(raw["section_x"], raw["section_displacement"], raw["section_velocity"],
-                                     raw["section_acceleration"], raw["section_moment"], raw["section_shear"])
+                                     raw["section_acceleration"], raw["section_moment"], raw["section_shear"],
+                                     raw.get("section_rotation"), raw.get("deck_end_x"), raw.get("deck_end_displacement"),
+                                     raw.get("deck_end_rotation"))
         self.vehicle = VehicleResponse(raw["vehicle_dof_names"], raw["vehicle_displacement"], raw["vehicle_velocity"],
                                        raw["vehicle_acceleration"], raw["body_dofs"])
         # The irregularity samples the run used (empty for a smooth track): x (m), r (m).
@@ -215,6 +226,9 @@ class Result:
                 "deck_acceleration": v(("time", "section"), self.bridge._a, "m/s2", "deck vertical acceleration"),
                 "bending_moment": v(("time", "section"), self.bridge._m, "N m", "deck bending moment, sagging positive"),
                 "shear_force": v(("time", "section"), self.bridge._s, "N", "deck shear force dM/dx"),
+                "deck_rotation": v(("time", "section"), self.bridge._r, "rad", "deck slope dw/dx"),
+                "deck_end_displacement": v(("time", "deck_end"), self.bridge.end_displacement, "m", "deck displacement at each deck end, up positive"),
+                "deck_end_rotation": v(("time", "deck_end"), self.bridge.end_rotation, "rad", "deck slope at each deck end"),
                 "vehicle_displacement": v(("time", "vehicle_dof"), self.vehicle.displacement(), "m or rad", "vehicle DOF displacement, up / nose-up positive"),
                 "vehicle_velocity": v(("time", "vehicle_dof"), self.vehicle.velocity(), "m/s or rad/s", "vehicle DOF velocity"),
                 "vehicle_acceleration": v(("time", "vehicle_dof"), self.vehicle.acceleration(), "m/s2 or rad/s2", "vehicle DOF acceleration"),
@@ -230,6 +244,7 @@ class Result:
                              {"units": "1", "long_name": "wheelset number, 1 = front of the train (as in the figures)"}),
                 "wheel_offset": ("wheelset", self.wheel_offsets_m, {"units": "m", "long_name": "offset behind the front axle"}),
                 "section": ("section", self.bridge.sections_m, {"units": "m", "long_name": "deck section x from the first deck's start"}),
+                "deck_end_x": ("deck_end", self.bridge.end_x_m, {"units": "m", "long_name": "x of both ends of every deck, in deck order (left, right, ...)"}),
                 "vehicle_dof": ("vehicle_dof", np.array(self.vehicle.dof_names, dtype=object),
                                 {"long_name": "vehicle DOF, vehicle<i>.<name>, i = 0 front vehicle"}),
                 "body_dof": ("body", np.asarray(self.vehicle.body_dofs, dtype=np.int32),
@@ -279,6 +294,8 @@ class Result:
             "wheel_offsets": g("wheel_offset"), "static_contact_force": g("static_contact_force"),
             "section_x": g("section"), "section_displacement": g("deck_displacement"), "section_velocity": g("deck_velocity"),
             "section_acceleration": g("deck_acceleration"), "section_moment": g("bending_moment"), "section_shear": g("shear_force"),
+            "section_rotation": g("deck_rotation"), "deck_end_x": g("deck_end_x"), "deck_end_displacement": g("deck_end_displacement"),
+            "deck_end_rotation": g("deck_end_rotation"),
             "vehicle_dof_names": [str(x) for x in ds["vehicle_dof"].values], "vehicle_displacement": g("vehicle_displacement"),
             "vehicle_velocity": g("vehicle_velocity"), "vehicle_acceleration": g("vehicle_acceleration"),
             "body_dofs": [int(b) for b in ds["body_dof"].values], "profile_x": g("profile_x"), "profile_r": g("profile_r"),
