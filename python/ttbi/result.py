@@ -264,7 +264,7 @@ class Result:
         return ds
 
     def to_netcdf(self, path) -> None:
-        """Write a compressed netCDF-4 file (xarray with h5netcdf, zlib level 4, float64 kept
+        """Write a compressed netCDF-4 file (xarray with h5netcdf, shuffle + zlib level 4, float64 kept
         exact; written to a temporary file, then renamed, so an existing file is never left
         half-written). The folder must exist. ``ttbi.load_result`` reads it."""
         path = os.fspath(path)
@@ -274,7 +274,7 @@ class Result:
         os.close(fd)
         try:
             ds = self.to_xarray()
-            enc = {k: {"zlib": True, "complevel": 4} for k, var in ds.data_vars.items() if var.dtype.kind in "fi" and var.size > 1}
+            enc = {k: {"zlib": True, "complevel": 4, "shuffle": True} for k, var in ds.data_vars.items() if var.dtype.kind in "fi" and var.size > 1}
             ds.to_netcdf(tmp, engine="h5netcdf", encoding=enc)
             from .io import publish
             publish(tmp, path)
