@@ -2,7 +2,7 @@
 
     python benches/make_fixtures.py
 
-Cases (DESIGN §6, issue 5): the seed case at 35 and 80 km/h, ballasted, FRA class 6 (seed 1,
+Cases (BENCHMARKS.md): the seed case at 35 and 80 km/h, ballasted, FRA class 6 (seed 1,
 sampled at 0.1 m), Hertz contact; a viaduct of 10 simply supported 30 m decks with an 8-car
 train at 300 km/h; and the seed train on 1, 2 and 4 decks (track-length scaling).
 """

@@ -1,5 +1,5 @@
 //! The time loop: Newmark-β on the infrastructure and the vehicles, coupled through the
-//! contact forces only (DESIGN §2). Both effective matrices are factored once.
+//! contact forces only (docs/model.md §4). Both effective matrices are factored once.
 //!
 //! Per step: u* = K̂_I⁻¹ r_I (one sparse solve), z* = K̂_V⁻¹ r_V (small dense), then the
 //! contact Newton on f with G = Bᵀ K̂_I⁻¹ B + Eᵀ K̂_V⁻¹ E, then u = u* − K̂_I⁻¹ B f and
@@ -287,7 +287,7 @@ impl<'a> Stepper<'a> {
         let ends: Vec<Section> = model.layout.deck_ends().into_iter()
             .map(|(x, disp, rotation)| Section { x, disp, rotation, moment: vec![], shear: vec![] }).collect();
 
-        // Initial state: static equilibrium at the start position (DESIGN §2), optionally with the
+        // Initial state: static equilibrium at the start position (docs/model.md §5), optionally with the
         // velocities of that equilibrium as it moves with the train.
         let mut statics = statics::Statics::new(model)?;
         let st = statics.solve_at(model, 0.0)?;

@@ -1,4 +1,4 @@
-//! Energy verification of the coupled stepper (DESIGN §5), on the Rust model directly.
+//! Energy verification of the coupled stepper (README, Verification), on the Rust model directly.
 use _core::stepper::{run, RunOutput};
 use _core::{Model, ModelSpec};
 
