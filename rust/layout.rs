@@ -365,24 +365,10 @@ impl Layout {
         out
     }
 
-    /// The slope dw/dx (rad) of the deck at x as a functional (continuous at nodes).
-    pub fn deck_rotation(&self, x: f64) -> Option<Functional> {
-        for dk in &self.decks {
-            let r = x - dk.x_start;
-            let l = *dk.nodes_x.last().unwrap();
-            if r < -1e-9 || r > l + 1e-9 { continue; }
-            let ne = dk.n_elements();
-            let e = dk.nodes_x.partition_point(|&xn| xn <= r).saturating_sub(1).min(ne - 1);
-            let le = dk.nodes_x[e + 1] - dk.nodes_x[e];
-            let d = beam::shape_d((r - dk.nodes_x[e]).clamp(0.0, le), le);
-            return Some(dk.element_dofs(e).iter().zip(d).filter_map(|(dof, c)| dof.map(|i| (i, c))).collect());
-        }
-        None
-    }
-
-    /// Deck section at x (from the first deck's start): displacement and bending-moment
-    /// functionals. At an interior node the curvature is the mean of the two elements.
-    pub fn deck_section(&self, x: f64) -> Option<(Functional, Functional, Functional)> {
+    /// Deck section at x (from the first deck's start): displacement, slope dw/dx (rad),
+    /// bending-moment and shear functionals. At an interior node the curvature is the mean of
+    /// the two elements (the slope is continuous there).
+    pub fn deck_section(&self, x: f64) -> Option<(Functional, Functional, Functional, Functional)> {
         for dk in &self.decks {
             let r = x - dk.x_start;
             let l = *dk.nodes_x.last().unwrap();
@@ -393,13 +379,18 @@ impl Layout {
             let at_node = (dk.nodes_x[e] - r).abs() < 1e-9;
             if at_node && e > 0 { elems.push(e - 1); }
             let mut disp = Functional::new();
+            let mut rotation = Functional::new();
             let mut moment = Functional::new();
             let mut shear = Functional::new();
             let el_len = |e: usize| dk.nodes_x[e + 1] - dk.nodes_x[e];
             let s = (r - dk.nodes_x[e]).clamp(0.0, el_len(e));
             let n = beam::shape(s, el_len(e));
+            let nd = beam::shape_d(s, el_len(e));
             for (i, d) in dk.element_dofs(e).iter().enumerate() {
-                if let Some(d) = d { disp.push((*d, n[i])); }
+                if let Some(d) = d {
+                    disp.push((*d, n[i]));
+                    rotation.push((*d, nd[i]));
+                }
             }
             let w = 1.0 / elems.len() as f64;
             for &ee in &elems {
@@ -414,7 +405,7 @@ impl Layout {
                     }
                 }
             }
-            return Some((disp, moment, shear));
+            return Some((disp, rotation, moment, shear));
         }
         None
     }

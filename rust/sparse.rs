@@ -189,6 +189,22 @@ fn permute_rows(dst: &mut [f64], src: &[f64], p: &[usize], k: usize) {
     }
 }
 
+/// Test helper: for each k, k right-hand sides value(i, m) solved interleaved give every column
+/// bit for bit what the one-column solve gives.
+#[cfg(test)]
+pub(crate) fn assert_solve_many_is_bitwise(ch: &mut Cholesky, n: usize, ks: &[usize], value: impl Fn(usize, usize) -> f64) {
+    for &k in ks {
+        let mut xs = vec![0.0; n * k];
+        for m in 0..k { for i in 0..n { xs[i * k + m] = value(i, m); } }
+        ch.solve_many_in_place(&mut xs, k);
+        for m in 0..k {
+            let mut c: Vec<f64> = (0..n).map(|i| value(i, m)).collect();
+            ch.solve_in_place(&mut c);
+            for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,17 +230,7 @@ mod tests {
         }
         // The interleaved multi-RHS solve gives every column bit for bit what faer's one-column
         // solve gives (same operations, same order), for any k.
-        for k in [1usize, 2, 3, 5, 8, 17] {
-            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 7 + m * 3) as f64).cos() * (m + 1) as f64).collect()).collect();
-            let mut xs = vec![0.0; n * k];
-            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
-            ch.solve_many_in_place(&mut xs, k);
-            for m in 0..k {
-                let mut c = cols[m].clone();
-                ch.solve_in_place(&mut c);
-                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
-            }
-        }
+        assert_solve_many_is_bitwise(&mut ch, n, &[1, 2, 3, 5, 8, 17], |i, m| ((i * 7 + m * 3) as f64).cos() * (m + 1) as f64);
         let bad = vec![(0, 0, -1.0)];
         assert!(Cholesky::factor(1, &bad, "bad").is_err());
     }
@@ -249,16 +255,6 @@ mod multi_rhs_tests {
         } }
         let mut ch = Cholesky::factor(n, &t, "grid").unwrap();
         assert!(ch.factor_nnz() > 2 * n, "fill-in expected");
-        for k in [1usize, 4, 7, 16] {
-            let cols: Vec<Vec<f64>> = (0..k).map(|m| (0..n).map(|i| ((i * 13 + m * 5) as f64 * 0.37).sin()).collect()).collect();
-            let mut xs = vec![0.0; n * k];
-            for m in 0..k { for i in 0..n { xs[i * k + m] = cols[m][i]; } }
-            ch.solve_many_in_place(&mut xs, k);
-            for m in 0..k {
-                let mut c = cols[m].clone();
-                ch.solve_in_place(&mut c);
-                for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
-            }
-        }
+        assert_solve_many_is_bitwise(&mut ch, n, &[1, 4, 7, 16], |i, m| ((i * 13 + m * 5) as f64 * 0.37).sin());
     }
 }

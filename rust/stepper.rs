@@ -280,8 +280,7 @@ impl<'a> Stepper<'a> {
         }
         let mut sections = Vec::new();
         for &x in &spec.output.sections_m {
-            let (disp, moment, shear) = model.layout.deck_section(x).ok_or_else(|| TtbiError::InvalidInput(format!("output.sections_m: x = {x} m is not on a deck (0..{} m)", spec.total_deck_length())))?;
-            let rotation = model.layout.deck_rotation(x).unwrap_or_default();
+            let (disp, rotation, moment, shear) = model.layout.deck_section(x).ok_or_else(|| TtbiError::InvalidInput(format!("output.sections_m: x = {x} m is not on a deck (0..{} m)", spec.total_deck_length())))?;
             sections.push(Section { x, disp, rotation, moment, shear });
         }
         let ends: Vec<Section> = model.layout.deck_ends().into_iter()
