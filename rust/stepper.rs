@@ -22,6 +22,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 
 use crate::contact::ContactNewton;
+use crate::correction::{Correction, Window, ROW_BLOCK};
 use crate::error::{Result, TtbiError};
 use crate::model::Model;
 use crate::newmark::{Newmark, NewmarkRhs};
@@ -70,10 +71,13 @@ impl ColumnCache {
         let peak = self.scratch.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let cut = self.tol * peak;
         let lo = self.scratch.iter().position(|x| x.abs() > cut).unwrap_or(d);
-        let hi = self.scratch.iter().rposition(|x| x.abs() > cut).unwrap_or(d);
+        let hi = self.scratch.iter().rposition(|x| x.abs() > cut).unwrap_or(d) + 1;
+        // Windows widened to whole blocks of rows (with the column's own values): the
+        // correction kernel then walks long segments of whole blocks (correction.rs).
+        let (lo, hi) = (lo / ROW_BLOCK * ROW_BLOCK, hi.div_ceil(ROW_BLOCK).saturating_mul(ROW_BLOCK).min(self.scratch.len()));
         let mut val = self.pool.pop().unwrap_or_default();
         val.clear();
-        val.extend_from_slice(&self.scratch[lo..=hi]);
+        val.extend_from_slice(&self.scratch[lo..hi]);
         self.cols[d] = Some(Column { lo, val });
         self.order.push(Reverse((order_key(self.dof_x[d]), d)));
         self.computed += 1;
@@ -524,25 +528,6 @@ impl<'a> Stepper<'a> {
     }
 }
 
-/// rows[r·k + m] += cf[m] · val[r] (k = cf.len()), with fixed widths for the usual k.
-fn add_scaled_rows(rows: &mut [f64], cf: &[f64], val: &[f64]) {
-    fn fixed<const W: usize>(rows: &mut [f64], cf: &[f64], val: &[f64]) {
-        let cf: &[f64; W] = cf.try_into().expect("W coefficients");
-        for (row, x) in rows.chunks_exact_mut(W).zip(val) {
-            let row: &mut [f64; W] = row.try_into().expect("row of W values");
-            for (r, s) in row.iter_mut().zip(cf) { *r += s * x; }
-        }
-    }
-    match cf.len() {
-        2 => fixed::<2>(rows, cf, val),
-        4 => fixed::<4>(rows, cf, val),
-        8 => fixed::<8>(rows, cf, val),
-        16 => fixed::<16>(rows, cf, val),
-        32 => fixed::<32>(rows, cf, val),
-        k => for (row, x) in rows.chunks_exact_mut(k).zip(val) { for (r, s) in row.iter_mut().zip(cf) { *r += s * x; } },
-    }
-}
-
 /// Remove slot m from an interleaved n × k array (a member finished).
 fn remove_slot(x: &mut Vec<f64>, k: usize, m: usize) {
     let n = x.len() / k;
@@ -574,7 +559,9 @@ pub struct Ensemble<'a> {
     coef: Vec<f64>,
     users: Vec<(usize, usize)>,
     member_cols: Vec<Vec<(usize, usize)>>,
+    /// The used columns' coefficients in column order, and the correction kernel's scratch.
     delta: Vec<f64>,
+    kernel: Correction,
 }
 
 /// Bitwise equality of two f64 slices.
@@ -638,7 +625,7 @@ impl<'a> Ensemble<'a> {
         Ok(Ensemble {
             shared, members, ids: (0..k).collect(), u, v, a, rhs: vec![0.0; n * k], step: 0, size: k,
             slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
-            member_cols: Vec::new(), delta: Vec::new(),
+            member_cols: Vec::new(), delta: Vec::new(), kernel: Correction::default(),
         })
     }
 
@@ -752,47 +739,27 @@ impl<'a> Ensemble<'a> {
         for &(d, _) in used.iter() { slot_of_dof[d] = usize::MAX; }
         if used.is_empty() { return; }
         let cache = &self.shared.cache;
-        let rhs = &mut self.rhs;
-        let delta = &mut self.delta;
+        let window = |d: usize| { let c = cache.get(d); Window { lo: c.lo, val: &c.val } };
+        let (rhs, sorted_coef, kernel) = (&mut self.rhs, &mut self.delta, &mut self.kernel);
+        let isa = crate::simd::isa();
         if users.iter().all(|u| u.0 == k) {
+            // Every member uses every column (same speed and train): all k at once.
             used.sort_unstable();
-            let lo = used.iter().map(|&(d, _)| cache.get(d).lo).min().unwrap_or(0);
-            let hi = used.iter().map(|&(d, _)| { let c = cache.get(d); c.lo + c.val.len() }).max().unwrap_or(0);
-            delta.clear();
-            delta.resize((hi - lo) * k, 0.0);
-            for &(d, slot) in used.iter() {
-                let col = cache.get(d);
-                let cf = &coef[slot * k..(slot + 1) * k];
-                let o = col.lo - lo;
-                if k == 1 {
-                    let s = cf[0];
-                    for (r, x) in delta[o..o + col.val.len()].iter_mut().zip(&col.val) { *r += s * x; }
-                } else {
-                    add_scaled_rows(&mut delta[o * k..(o + col.val.len()) * k], cf, &col.val);
-                }
-            }
-            for (r, d) in rhs[lo * k..hi * k].iter_mut().zip(delta.iter()) { *r -= d; }
+            let cols: Vec<Window> = used.iter().map(|&(d, _)| window(d)).collect();
+            sorted_coef.clear();
+            for &(_, slot) in used.iter() { sorted_coef.extend_from_slice(&coef[slot * k..(slot + 1) * k]); }
+            kernel.apply_all(isa, rhs, k, &cols, sorted_coef);
         } else {
-            for (m, cols) in member_cols.iter_mut().enumerate() {
-                if cols.is_empty() { continue; }
-                cols.sort_unstable();
-                let lo = cols.iter().map(|&(d, _)| cache.get(d).lo).min().unwrap_or(0);
-                let hi = cols.iter().map(|&(d, _)| { let c = cache.get(d); c.lo + c.val.len() }).max().unwrap_or(0);
-                delta.clear();
-                delta.resize(hi - lo, 0.0);
-                for &(d, slot) in cols.iter() {
-                    let col = cache.get(d);
-                    let s = coef[slot * k + m];
-                    let o = col.lo - lo;
-                    for (r, x) in delta[o..o + col.val.len()].iter_mut().zip(&col.val) { *r += s * x; }
-                }
-                for (r, d) in rhs[lo * k + m..].iter_mut().step_by(k).zip(delta.iter()) { *r -= d; }
+            for (m, mc) in member_cols.iter_mut().enumerate() {
+                if mc.is_empty() { continue; }
+                mc.sort_unstable();
+                let cols: Vec<Window> = mc.iter().map(|&(d, _)| window(d)).collect();
+                sorted_coef.clear();
+                sorted_coef.extend(mc.iter().map(|&(_, slot)| coef[slot * k + m]));
+                kernel.apply_member(isa, rhs, k, m, &cols, sorted_coef);
             }
         }
     }
-
-
-
 }
 
 /// Run one model alone: the one-member ensemble.
