@@ -1,6 +1,7 @@
 //! Newmark-β integration constants (displacement form), and the infrastructure's Newmark
 //! right-hand side M q₁ + C q₂ for k runs at once.
 use crate::assembly::Csc;
+use crate::simd::multiversion;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Newmark {
@@ -28,9 +29,11 @@ impl Newmark {
         }
     }
     /// Effective-load vectors: q1 = a0 u + a2 v + a3 a (multiplies M), q2 = a1 u + a4 v + a5 a (C).
-    #[inline]
+    #[inline(always)]
     pub fn predictors(&self, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) {
-        for i in 0..u.len() {
+        let n = u.len();
+        let (v, a, q1, q2) = (&v[..n], &a[..n], &mut q1[..n], &mut q2[..n]);
+        for i in 0..n {
             q1[i] = self.a0 * u[i] + self.a2 * v[i] + self.a3 * a[i];
             q2[i] = self.a1 * u[i] + self.a4 * v[i] + self.a5 * a[i];
         }
@@ -46,9 +49,15 @@ impl Newmark {
         }
     }
     /// `update`, and whether every new u, v, a is finite (checked in the same pass, so a
-    /// non-finite state is caught on the step it appears at almost no cost).
-    #[inline]
+    /// non-finite state is caught on the step it appears at almost no cost). Compiled for the
+    /// CPU's vector instructions (simd.rs: the same bits on every ISA).
     pub fn update_checked(&self, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
+        let mut ok = true;
+        update_checked_isa(crate::simd::isa(), self, u_new, u, v, a, &mut ok);
+        ok
+    }
+    #[inline(always)]
+    fn update_checked_body(&self, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
         let n = u.len();
         assert!(u_new.len() == n && v.len() == n && a.len() == n);
         let mut ok = true;
@@ -64,6 +73,17 @@ impl Newmark {
         ok
     }
 }
+
+multiversion! { fn update_checked_isa<>(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) => update_checked_kernel }
+multiversion! { fn predictors_isa<>(nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) => predictors_kernel }
+multiversion! { fn gather_isa<const W: usize>(rhs: &NewmarkRhs, k: usize, m0: usize, y: &mut [f64]) => gather_kernel }
+
+#[inline(always)]
+fn update_checked_kernel(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) { *ok = nm.update_checked_body(u_new, u, v, a) }
+#[inline(always)]
+fn predictors_kernel(nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) { nm.predictors(u, v, a, q1, q2) }
+#[inline(always)]
+fn gather_kernel<const W: usize>(rhs: &NewmarkRhs, k: usize, m0: usize, y: &mut [f64]) { rhs.gather::<W>(k, m0, y) }
 
 /// M and C on their shared sparsity pattern, stored by rows (both are symmetric), so that
 /// y = M q₁ + C q₂ is one gather pass; for k runs with interleaved states (entry (i, m) at
@@ -113,17 +133,22 @@ impl NewmarkRhs {
         assert!(u.len() == n * k && v.len() == n * k && a.len() == n * k && y.len() == n * k, "Newmark right-hand side: n × k");
         self.q1.resize(n * k, 0.0);
         self.q2.resize(n * k, 0.0);
-        nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
-        if k == 1 { self.gather_one(y); return; }
+        if k == 1 {
+            nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
+            self.gather_one(y);
+            return;
+        }
+        let isa = crate::simd::isa();
+        predictors_isa(isa, nm, u, v, a, &mut self.q1, &mut self.q2);
         let mut m0 = 0;
         while m0 < k {
             // Blocks of 16, 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
             match k - m0 {
-                r if r >= 16 => { self.gather::<16>(k, m0, y); m0 += 16; }
-                r if r >= 8 => { self.gather::<8>(k, m0, y); m0 += 8; }
-                r if r >= 4 => { self.gather::<4>(k, m0, y); m0 += 4; }
-                r if r >= 2 => { self.gather::<2>(k, m0, y); m0 += 2; }
-                _ => { self.gather::<1>(k, m0, y); m0 += 1; }
+                r if r >= 16 => { gather_isa::<16>(isa, self, k, m0, y); m0 += 16; }
+                r if r >= 8 => { gather_isa::<8>(isa, self, k, m0, y); m0 += 8; }
+                r if r >= 4 => { gather_isa::<4>(isa, self, k, m0, y); m0 += 4; }
+                r if r >= 2 => { gather_isa::<2>(isa, self, k, m0, y); m0 += 2; }
+                _ => { gather_isa::<1>(isa, self, k, m0, y); m0 += 1; }
             }
         }
     }
@@ -145,6 +170,7 @@ impl NewmarkRhs {
         }
     }
 
+    #[inline(always)]
     fn gather<const W: usize>(&self, k: usize, m0: usize, y: &mut [f64]) {
         let (q1, q2) = (&self.q1, &self.q2);
         // SAFETY: built in `new` from triplets of n × n matrices: row_ptr has n + 1

@@ -16,6 +16,7 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{Result, TtbiError};
+use crate::simd::{multiversion, Isa};
 
 pub struct Cholesky {
     symbolic: SymbolicCholesky<usize>,
@@ -71,7 +72,10 @@ impl Cholesky {
 
     /// X ← A⁻¹ X for k right-hand sides interleaved in `x` (entry (i, m) at i·k + m).
     /// Per column: the operations of faer's simplicial LLᵀ solve, in its order.
-    pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) {
+    pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) { self.solve_many_with(crate::simd::isa(), x, k) }
+
+    /// `solve_many_in_place` with the kernels compiled for `isa` (the same bits on every ISA).
+    pub(crate) fn solve_many_with(&mut self, isa: Isa, x: &mut [f64], k: usize) {
         let n = self.n;
         assert_eq!(x.len(), n * k, "right-hand sides: n × k");
         if k == 0 { return; }
@@ -83,11 +87,11 @@ impl Cholesky {
         // Fixed widths for the usual k let the compiler keep a row in registers; the same
         // operations per column either way.
         match k {
-            2 => substitute::<2>(cp, ri, lv, w),
-            4 => substitute::<4>(cp, ri, lv, w),
-            8 => substitute::<8>(cp, ri, lv, w),
-            16 => substitute::<16>(cp, ri, lv, w),
-            32 => substitute::<32>(cp, ri, lv, w),
+            2 => substitute_isa::<2>(isa, cp, ri, lv, w),
+            4 => substitute_isa::<4>(isa, cp, ri, lv, w),
+            8 => substitute_isa::<8>(isa, cp, ri, lv, w),
+            16 => substitute_isa::<16>(isa, cp, ri, lv, w),
+            32 => substitute_isa::<32>(isa, cp, ri, lv, w),
             _ => substitute_dyn(cp, ri, lv, w, acc, k),
         }
         permute_rows(x, w, &self.inv, k);
@@ -105,7 +109,10 @@ impl Cholesky {
     pub fn factor_nnz(&self) -> usize { self.values.len() }
 }
 
+multiversion! { fn substitute_isa<const W: usize>(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64]) => substitute }
+
 /// L Lᵀ x = b for k = W interleaved right-hand sides (see `Cholesky::solve_many_in_place`).
+#[inline(always)]
 fn substitute<const W: usize>(cp: &[usize], ri: &[usize], lv: &[f64], w: &mut [f64]) {
     let n = cp.len() - 1;
     let row = |w: &[f64], i: usize| -> [f64; W] { w[i * W..(i + 1) * W].try_into().expect("row of W values") };
@@ -193,14 +200,14 @@ fn permute_rows(dst: &mut [f64], src: &[f64], p: &[usize], k: usize) {
 /// bit for bit what the one-column solve gives.
 #[cfg(test)]
 pub(crate) fn assert_solve_many_is_bitwise(ch: &mut Cholesky, n: usize, ks: &[usize], value: impl Fn(usize, usize) -> f64) {
-    for &k in ks {
+    for (&k, isa) in ks.iter().flat_map(|k| Isa::available().into_iter().map(move |i| (k, i))) {
         let mut xs = vec![0.0; n * k];
         for m in 0..k { for i in 0..n { xs[i * k + m] = value(i, m); } }
-        ch.solve_many_in_place(&mut xs, k);
+        ch.solve_many_with(isa, &mut xs, k);
         for m in 0..k {
             let mut c: Vec<f64> = (0..n).map(|i| value(i, m)).collect();
             ch.solve_in_place(&mut c);
-            for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "k = {k}, column {m}, row {i}"); }
+            for i in 0..n { assert_eq!(xs[i * k + m].to_bits(), c[i].to_bits(), "{isa:?}, k = {k}, column {m}, row {i}"); }
         }
     }
 }
