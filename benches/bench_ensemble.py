@@ -10,6 +10,7 @@ speed: every member's wheels sit on the same functionals), and a mixed group at 
 
     python benches/bench_ensemble.py            # full
     python benches/bench_ensemble.py --smoke    # short passages, ensembles of 1 and 4 (CI)
+    python benches/bench_ensemble.py --sizes 8,16 --kinds seed   # part of the table
     python benches/bench_ensemble.py --single-vs DIR   # the seed case alone, this build vs the
                                                        # ttbi package under DIR (e.g. main's)
 
@@ -57,11 +58,11 @@ def peak_mb_of(kind, k, smoke):
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def main(smoke):
-    sizes = (1, 4) if smoke else (1, 4, 8, 16, 32)
+def main(smoke, sizes=None, kinds=("seed", "mixed")):
+    sizes = sizes or ((1, 4) if smoke else (1, 4, 8, 16, 32))
     reps = 1 if smoke else 2
     print(f"{'ensemble':<24} {'k':>3} {'groups':>6} {'steps':>7} {'alone s':>8} {'ensemble s':>10} {'alone p/cs':>10} {'ens p/cs':>9} {'gain':>6} {'peak MB':>8}")
-    for kind in ("seed", "mixed"):
+    for kind in kinds:
         for k in sizes:
             cases = ensemble(kind, k, smoke)
             best_alone, best_ens = float("inf"), float("inf")
@@ -112,4 +113,6 @@ if __name__ == "__main__":
     if "--single-vs" in sys.argv:
         single_vs(sys.argv[sys.argv.index("--single-vs") + 1])
     else:
-        main("--smoke" in sys.argv)
+        opt = lambda name: sys.argv[sys.argv.index(name) + 1].split(",") if name in sys.argv else None
+        sizes = opt("--sizes")
+        main("--smoke" in sys.argv, tuple(int(k) for k in sizes) if sizes else None, tuple(opt("--kinds") or ("seed", "mixed")))

@@ -1,5 +1,7 @@
 //! Assembly of the infrastructure matrices M, C, K from element triplets, and Rayleigh damping.
-use nalgebra::{DMatrix, SymmetricEigen};
+use std::sync::Mutex;
+
+use nalgebra::DMatrix;
 
 use crate::beam;
 use crate::error::{Result, TtbiError};
@@ -70,6 +72,28 @@ pub fn rayleigh(zeta: f64, w1: f64, w2: f64) -> (f64, f64) {
 /// The two lowest circular frequencies (rad/s) of a bare deck on its own supports, with mass
 /// per length `mu` (kg/m).
 pub fn deck_frequencies(dk: &DeckLayout, mu: f64) -> Result<(f64, f64)> {
+    // Memoised per process: a study builds the same decks for every run (and `ttbi.simulate`
+    // builds each model twice, to resolve it and to run it), and this dense eigenproblem is
+    // most of a model's build time (~8 ms per deck on the seed case). The key is every input
+    // bit, so a hit returns exactly what the computation would.
+    static MEMO: Mutex<Vec<(Vec<u64>, (f64, f64))>> = Mutex::new(Vec::new());
+    let mut key: Vec<u64> = vec![dk.ei.to_bits(), mu.to_bits(), dk.nodes_x.len() as u64];
+    key.extend(dk.nodes_x.iter().map(|x| x.to_bits()));
+    for &(node, kv, kr) in &dk.supports { key.extend([node as u64, kv.map_or(u64::MAX, f64::to_bits), kr.to_bits()]); }
+    let hit = MEMO.lock().ok().and_then(|m| m.iter().find(|(k, _)| *k == key).map(|e| e.1));
+    if let Some(w) = hit { return Ok(w); }
+    let w = deck_frequencies_dense(dk, mu)?;
+    if let Ok(mut m) = MEMO.lock() {
+        if m.len() >= 64 { m.remove(0); }
+        m.push((key, w));
+    }
+    Ok(w)
+}
+
+/// The two lowest circular frequencies (rad/s) of one deck on its supports, from the dense
+/// generalized eigenproblem K φ = ω² M φ (eigenvalues only).
+/// The deck's stiffness and consistent mass matrices on its free DOFs (dense).
+fn reduced_matrices(dk: &DeckLayout, mu: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     // Local numbering: node k → (w: 2k, θ: 2k+1); rigid supports removed afterwards.
     let nn = dk.nodes_x.len();
     let n = 2 * nn;
@@ -94,13 +118,20 @@ pub fn deck_frequencies(dk: &DeckLayout, mu: f64) -> Result<(f64, f64)> {
     let idx: Vec<usize> = (0..n).filter(|&i| keep[i]).collect();
     let kr = DMatrix::from_fn(idx.len(), idx.len(), |i, j| k[(idx[i], idx[j])]);
     let mr = DMatrix::from_fn(idx.len(), idx.len(), |i, j| m[(idx[i], idx[j])]);
+    (kr, mr)
+}
+
+fn deck_frequencies_dense(dk: &DeckLayout, mu: f64) -> Result<(f64, f64)> {
+    let (kr, mr) = reduced_matrices(dk, mu);
     let chol = mr.cholesky().ok_or_else(|| TtbiError::Factorization("deck mass matrix not positive definite".into()))?;
     let l = chol.l();
     let linv = l.clone().try_inverse().ok_or_else(|| TtbiError::Factorization("deck mass factor singular".into()))?;
     let a = &linv * kr * linv.transpose();
     let a = (&a + a.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(a);
-    let mut w: Vec<f64> = eig.eigenvalues.iter().filter(|&&l| l > 1e-9).map(|l| l.sqrt()).collect();
+    // Eigenvalues only: the same QR iterations without accumulating eigenvectors (the same
+    // values bit for bit, tested below, in a third less time).
+    let eigenvalues = a.symmetric_eigenvalues();
+    let mut w: Vec<f64> = eigenvalues.iter().filter(|&&l| l > 1e-9).map(|l| l.sqrt()).collect();
     w.sort_by(|a, b| a.partial_cmp(b).unwrap());
     if w.len() < 2 {
         return Err(TtbiError::Factorization("deck has fewer than two vibration modes".into()));
@@ -258,5 +289,18 @@ mod tests {
         assert!((w2 - e2).abs() < 1e-6 * e2, "{w2} vs {e2}");
         let (a, b) = rayleigh(0.02, w1, w2);
         for w in [w1, w2] { assert!(((a / w + b * w) / 2.0 - 0.02).abs() < 1e-12); }
+        // The memo returns what the computation gives; eigenvalues alone are the full
+        // decomposition's bit for bit.
+        assert_eq!(deck_frequencies(&dk, dk.mu).unwrap(), (w1, w2));
+        let again = deck_frequencies_dense(&dk, dk.mu).unwrap();
+        assert_eq!((again.0.to_bits(), again.1.to_bits()), (w1.to_bits(), w2.to_bits()));
+        let (kr, mr) = reduced_matrices(&dk, dk.mu);
+        let l = mr.cholesky().unwrap().l();
+        let linv = l.clone().try_inverse().unwrap();
+        let a = &linv * kr * linv.transpose();
+        let a = (&a + a.transpose()) * 0.5;
+        let full = nalgebra::SymmetricEigen::new(a.clone()).eigenvalues;
+        let only = a.symmetric_eigenvalues();
+        assert!(full.iter().zip(only.iter()).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 }
