@@ -528,24 +528,32 @@ impl<'a> Stepper<'a> {
     }
 }
 
-/// Remove slot m from an interleaved n × k array (a member finished).
-fn remove_slot(x: &mut Vec<f64>, k: usize, m: usize) {
+/// An interleaved n × k array re-laid out as n × k_new, lane j of the result taken from lane
+/// keep[j] (lanes beyond keep.len() zero).
+fn relayout(x: &mut Vec<f64>, k: usize, keep: &[usize], k_new: usize) {
     let n = x.len() / k;
-    let mut w = 0;
+    let mut y = vec![0.0; n * k_new];
     for i in 0..n {
-        for j in 0..k {
-            if j != m { x[w] = x[i * k + j]; w += 1; }
-        }
+        for (j, &l) in keep.iter().enumerate() { y[i * k_new + j] = x[i * k + l]; }
     }
-    x.truncate(n * (k - 1));
+    *x = y;
 }
+
+/// The lanes an ensemble of `live` members is laid out in: the next kernel width (1, 2, 4, 8,
+/// 16, …). A lane without a member holds zeros (zero state, zero load: it stays exactly zero),
+/// so the kernels run at a fixed width while members finish; the arrays shrink to a narrower
+/// width once the live members fit it.
+fn lane_width(live: usize) -> usize { live.max(1).next_power_of_two() }
 
 /// Runs that share one K̂_I, stepped in lockstep. A member whose run ends leaves the group.
 pub struct Ensemble<'a> {
     shared: Shared,
     members: Vec<Stepper<'a>>,
-    /// Index of every active member among the models given to `new`.
+    /// Index of every active member among the models given to `new`, and its lane in the
+    /// interleaved arrays (of `width` lanes, `lane_width`).
     ids: Vec<usize>,
+    lanes: Vec<usize>,
+    width: usize,
     u: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
@@ -614,8 +622,9 @@ impl<'a> Ensemble<'a> {
             return Err((i, TtbiError::InvalidInput(format!("run {i} does not share the effective infrastructure matrix of run 0"))));
         }
         let shared = Shared::new(first).map_err(|e| (0, e))?;
-        let (k, n) = (models.len(), shared.n);
-        let mut members = Vec::with_capacity(k);
+        let (size, n) = (models.len(), shared.n);
+        let k = lane_width(size);
+        let mut members = Vec::with_capacity(size);
         let (mut u, mut v, mut a) = (vec![0.0; n * k], vec![0.0; n * k], vec![0.0; n * k]);
         for (m, model) in models.iter().enumerate() {
             let (s, (u0, v0, a0)) = Stepper::new(model, full_field).map_err(|e| (m, e))?;
@@ -623,7 +632,7 @@ impl<'a> Ensemble<'a> {
             members.push(s);
         }
         Ok(Ensemble {
-            shared, members, ids: (0..k).collect(), u, v, a, rhs: vec![0.0; n * k], step: 0, size: k,
+            shared, members, ids: (0..size).collect(), lanes: (0..size).collect(), width: k, u, v, a, rhs: vec![0.0; n * k], step: 0, size,
             slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
             member_cols: Vec::new(), delta: Vec::new(), kernel: Correction::default(),
         })
@@ -651,37 +660,47 @@ impl<'a> Ensemble<'a> {
         Ok(outputs.into_iter().map(|o| o.expect("every member finished")).collect())
     }
 
-    /// Members whose run has ended leave the group (their slot is removed from the state).
+    /// Members whose run has ended leave the group: their lane is zeroed, and the arrays
+    /// shrink to a narrower width once the live members fit it.
     fn retire(&mut self, outputs: &mut [Option<RunOutput>], t_loop: &Instant, done_before: &mut usize) {
+        let k = self.width;
         let mut m = self.members.len();
         while m > 0 {
             m -= 1;
             if self.members[m].n_steps > self.step { continue; }
-            let k = self.members.len();
-            for x in [&mut self.u, &mut self.v, &mut self.a, &mut self.rhs] { remove_slot(x, k, m); }
+            let lane = self.lanes.remove(m);
+            for x in [&mut self.u, &mut self.v, &mut self.a, &mut self.rhs] {
+                for r in x.chunks_exact_mut(k) { r[lane] = 0.0; }
+            }
             let s = self.members.remove(m);
             let id = self.ids.remove(m);
             *done_before += s.n_steps;
             outputs[id] = Some(s.into_output(&self.shared, t_loop.elapsed().as_secs_f64(), self.size));
         }
+        let w = lane_width(self.members.len());
+        if w < k && !self.members.is_empty() {
+            for x in [&mut self.u, &mut self.v, &mut self.a, &mut self.rhs] { relayout(x, k, &self.lanes, w); }
+            self.lanes = (0..self.members.len()).collect();
+            self.width = w;
+        }
     }
 
     fn step(&mut self) -> std::result::Result<(), MemberError> {
-        let k = self.members.len();
+        let k = self.width;
         self.step += 1;
         let step = self.step;
         let nm = self.shared.nm;
         let t = step as f64 * nm.dt;
         // Infrastructure predictors of all members: u* = K̂⁻¹ (M q1 + C q2 − B_p F_p).
         self.shared.rhs_op.compute(&nm, &self.u, &self.v, &self.a, k, &mut self.rhs);
-        for (m, s) in self.members.iter_mut().enumerate() { s.load(t, &mut self.rhs, k, m); }
+        for (s, &m) in self.members.iter_mut().zip(&self.lanes) { s.load(t, &mut self.rhs, k, m); }
         if k == 1 { self.shared.fact.solve_in_place(&mut self.rhs); } else { self.shared.fact.solve_many_in_place(&mut self.rhs, k); }
         // Each member's vehicles and contact forces.
         {
             let Shared { cache, fact, flex, .. } = &mut self.shared;
             flex.key.clear();
-            for (m, s) in self.members.iter_mut().enumerate() {
-                s.contact(t, step, cache, fact, flex, &self.rhs, k, m).map_err(|e| (self.ids[m], e))?;
+            for (i, (s, &m)) in self.members.iter_mut().zip(&self.lanes).enumerate() {
+                s.contact(t, step, cache, fact, flex, &self.rhs, k, m).map_err(|e| (self.ids[i], e))?;
             }
         }
         self.correct(k);
@@ -689,7 +708,8 @@ impl<'a> Ensemble<'a> {
         let ok = nm.update_checked(&self.rhs, &mut self.u, &mut self.v, &mut self.a);
         if !ok {
             let bad = (0..self.u.len()).find(|&p| !(self.u[p].is_finite() && self.v[p].is_finite() && self.a[p].is_finite())).unwrap_or(0);
-            let (i, m) = (bad / k, bad % k);
+            let (i, lane) = (bad / k, bad % k);
+            let m = self.lanes.iter().position(|&l| l == lane).unwrap_or(0);
             let x = self.shared.dof_x[i];
             let w = self.members[m].wheel_near(x, t);
             return Err((self.ids[m], TtbiError::Divergence(format!(
@@ -697,8 +717,8 @@ impl<'a> Ensemble<'a> {
                  (likely causes: a stiffness, mass or load far outside the \
                  physical range, or a contact force that grew without bound)"))));
         }
-        for (m, s) in self.members.iter_mut().enumerate() {
-            s.finish(t, step, StateView { u: &self.u, v: &self.v, a: &self.a, k, m }).map_err(|e| (self.ids[m], e))?;
+        for (i, (s, &m)) in self.members.iter_mut().zip(&self.lanes).enumerate() {
+            s.finish(t, step, StateView { u: &self.u, v: &self.v, a: &self.a, k, m }).map_err(|e| (self.ids[i], e))?;
         }
         // Columns behind the last wheel of the last member are no longer needed.
         let x_rear = self.members.iter().map(|s| s.x_rear(t)).fold(f64::INFINITY, f64::min);
@@ -720,7 +740,8 @@ impl<'a> Ensemble<'a> {
         for c in self.member_cols.iter_mut() { c.clear(); }
         self.member_cols.resize_with(k, Vec::new);
         let (slot_of_dof, used, coef, users, member_cols) = (&mut self.slot_of_dof, &mut self.used, &mut self.coef, &mut self.users, &mut self.member_cols);
-        for (m, s) in self.members.iter().enumerate() {
+        let live = self.members.len();
+        for (s, &m) in self.members.iter().zip(&self.lanes) {
             s.for_each_correction(|d, sc| {
                 let slot = if slot_of_dof[d] == usize::MAX {
                     let sl = used.len();
@@ -742,7 +763,7 @@ impl<'a> Ensemble<'a> {
         let window = |d: usize| { let c = cache.get(d); Window { lo: c.lo, val: &c.val } };
         let (rhs, sorted_coef, kernel) = (&mut self.rhs, &mut self.delta, &mut self.kernel);
         let isa = crate::simd::isa();
-        if users.iter().all(|u| u.0 == k) {
+        if users.iter().all(|u| u.0 == live) {
             // Every member uses every column (same speed and train): all k at once.
             used.sort_unstable();
             let cols: Vec<Window> = used.iter().map(|&(d, _)| window(d)).collect();
