@@ -25,84 +25,106 @@ pub struct Window<'a> {
     pub val: &'a [f64],
 }
 
-/// Scratch space reused from step to step (no allocation once warm).
+/// The segments of a set of windows: rows s0..s1 and the columns covering them (indices into
+/// the windows, increasing). They depend only on the windows' rows, which change only when a
+/// wheel enters another element (every ~15 steps on the seed case), so a plan is kept per
+/// caller slot and recomputed only when its windows' rows differ from the last call's.
 #[derive(Default)]
-pub struct Correction {
-    events: Vec<(usize, usize)>,
-    live: Vec<u64>,
+struct Plan {
+    rows: Vec<(usize, usize)>,
+    segs: Vec<(usize, usize, usize, usize)>,
     act: Vec<usize>,
-    ptr: Vec<(*const f64, *const f64)>,
 }
 
-impl Correction {
-    /// rhs[r·k + m] −= Σ_j coef[j·k + m] · cols[j] at row r, for every member m (every member
-    /// has a coefficient, possibly zero, for every column).
-    pub fn apply_all(&mut self, isa: Isa, rhs: &mut [f64], k: usize, cols: &[Window], coef: &[f64]) {
-        assert!(coef.len() == cols.len() * k && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
-        let mut ptr = std::mem::take(&mut self.ptr);
-        self.segments(cols, |s0, s1, act| {
-            ptr.clear();
-            // SAFETY (here and in the kernels): column j covers rows s0..s1 (lo ≤ s0, s1 ≤ lo + len,
-            // by the segmentation), so val + (s0 − lo) is valid for s1 − s0 reads; coef has k
-            // entries per column and rhs n·k entries with s1 ≤ n (asserted above).
-            ptr.extend(act.iter().map(|&j| unsafe { (cols[j].val.as_ptr().add(s0 - cols[j].lo), coef.as_ptr().add(j * k)) }));
-            let out = &mut rhs[s0 * k..s1 * k];
-            match k {
-                1 => unsafe { rows_one_isa(isa, out, 1, &ptr) },
-                2 => unsafe { rows_fixed_isa::<2>(isa, out, &ptr) },
-                4 => unsafe { rows_fixed_isa::<4>(isa, out, &ptr) },
-                8 => unsafe { rows_fixed_isa::<8>(isa, out, &ptr) },
-                16 => unsafe { rows_fixed_isa::<16>(isa, out, &ptr) },
-                _ => unsafe { rows_any_isa(isa, out, k, &ptr) },
-            }
-        });
-        self.ptr = ptr;
-    }
-
-    /// rhs[r·k + m] −= Σ_j coef[j] · cols[j] at row r, for member m only.
-    pub fn apply_member(&mut self, isa: Isa, rhs: &mut [f64], k: usize, m: usize, cols: &[Window], coef: &[f64]) {
-        assert!(m < k && coef.len() == cols.len() && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
-        let mut ptr = std::mem::take(&mut self.ptr);
-        self.segments(cols, |s0, s1, act| {
-            ptr.clear();
-            ptr.extend(act.iter().map(|&j| unsafe { (cols[j].val.as_ptr().add(s0 - cols[j].lo), coef.as_ptr().add(j)) }));
-            unsafe { rows_one_isa(isa, &mut rhs[s0 * k + m..(s1 - 1) * k + m + 1], k, &ptr) };
-        });
-        self.ptr = ptr;
-    }
-
-    /// Call f(s0, s1, active) for every segment of rows s0..s1 covered by at least one column,
-    /// `active` the covering columns in increasing index order.
-    fn segments(&mut self, cols: &[Window], mut f: impl FnMut(usize, usize, &[usize])) {
-        self.events.clear();
+impl Plan {
+    fn update(&mut self, cols: &[Window], events: &mut Vec<(usize, usize)>, live: &mut Vec<u64>) {
+        if self.rows.len() == cols.len() && self.rows.iter().zip(cols).all(|(&(lo, len), c)| lo == c.lo && len == c.val.len()) { return; }
+        self.rows.clear();
+        self.rows.extend(cols.iter().map(|c| (c.lo, c.val.len())));
+        self.segs.clear();
+        self.act.clear();
+        events.clear();
         for (j, c) in cols.iter().enumerate() {
             if c.val.is_empty() { continue; }
-            self.events.push((c.lo, j));
-            self.events.push((c.lo + c.val.len(), j));
+            events.push((c.lo, j));
+            events.push((c.lo + c.val.len(), j));
         }
-        self.events.sort_unstable();
-        self.live.clear();
-        self.live.resize(cols.len().div_ceil(64), 0);
+        events.sort_unstable();
+        live.clear();
+        live.resize(cols.len().div_ceil(64), 0);
         let mut e = 0;
-        while e < self.events.len() {
-            let row = self.events[e].0;
+        while e < events.len() {
+            let row = events[e].0;
             // A column starts or ends here: flip it (it is live on [lo, lo + len)).
-            while e < self.events.len() && self.events[e].0 == row {
-                let j = self.events[e].1;
-                self.live[j / 64] ^= 1 << (j % 64);
+            while e < events.len() && events[e].0 == row {
+                let j = events[e].1;
+                live[j / 64] ^= 1 << (j % 64);
                 e += 1;
             }
-            let Some(&(next, _)) = self.events.get(e) else { break };
-            self.act.clear();
-            for (wi, &word) in self.live.iter().enumerate() {
+            let Some(&(next, _)) = events.get(e) else { break };
+            let a0 = self.act.len();
+            for (wi, &word) in live.iter().enumerate() {
                 let mut b = word;
                 while b != 0 {
                     self.act.push(wi * 64 + b.trailing_zeros() as usize);
                     b &= b - 1;
                 }
             }
-            if !self.act.is_empty() { f(row, next, &self.act); }
+            if self.act.len() > a0 { self.segs.push((row, next, a0, self.act.len())); }
         }
+    }
+}
+
+/// Scratch space and segment plans, reused from step to step (no allocation once warm).
+#[derive(Default)]
+pub struct Correction {
+    plans: Vec<Plan>,
+    events: Vec<(usize, usize)>,
+    live: Vec<u64>,
+    ptr: Vec<(*const f64, *const f64)>,
+}
+
+impl Correction {
+    /// rhs[r·k + m] −= Σ_j coef[j·k + m] · cols[j] at row r, for every member m (every member
+    /// has a coefficient, possibly zero, for every column). `plan`: the caller's slot for the
+    /// segment plan of these windows (any small integer; a slot per distinct caller).
+    pub fn apply_all(&mut self, isa: Isa, plan: usize, rhs: &mut [f64], k: usize, cols: &[Window], coef: &[f64]) {
+        assert!(coef.len() == cols.len() * k && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
+        let (plan, ptr) = self.plan(plan, cols);
+        for &(s0, s1, a0, a1) in &plan.segs {
+            ptr.clear();
+            // SAFETY (here and in the kernels): column j covers rows s0..s1 (lo ≤ s0, s1 ≤ lo + len,
+            // by the segmentation of these very windows), so val + (s0 − lo) is valid for s1 − s0
+            // reads; coef has k entries per column and rhs n·k entries with s1 ≤ n (asserted above).
+            ptr.extend(plan.act[a0..a1].iter().map(|&j| unsafe { (cols[j].val.as_ptr().add(s0 - cols[j].lo), coef.as_ptr().add(j * k)) }));
+            let out = &mut rhs[s0 * k..s1 * k];
+            match k {
+                1 => unsafe { rows_one_isa(isa, out, 1, ptr) },
+                2 => unsafe { rows_fixed_isa::<2>(isa, out, ptr) },
+                4 => unsafe { rows_fixed_isa::<4>(isa, out, ptr) },
+                8 => unsafe { rows_fixed_isa::<8>(isa, out, ptr) },
+                16 => unsafe { rows_fixed_isa::<16>(isa, out, ptr) },
+                _ => unsafe { rows_any_isa(isa, out, k, ptr) },
+            }
+        }
+    }
+
+    /// rhs[r·k + m] −= Σ_j coef[j] · cols[j] at row r, for member m only (`plan` as in `apply_all`).
+    pub fn apply_member(&mut self, isa: Isa, plan: usize, rhs: &mut [f64], k: usize, m: usize, cols: &[Window], coef: &[f64]) {
+        assert!(m < k && coef.len() == cols.len() && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
+        let (plan, ptr) = self.plan(plan, cols);
+        for &(s0, s1, a0, a1) in &plan.segs {
+            ptr.clear();
+            ptr.extend(plan.act[a0..a1].iter().map(|&j| unsafe { (cols[j].val.as_ptr().add(s0 - cols[j].lo), coef.as_ptr().add(j)) }));
+            unsafe { rows_one_isa(isa, &mut rhs[s0 * k + m..(s1 - 1) * k + m + 1], k, ptr) };
+        }
+    }
+
+    /// Plan `slot`, brought up to date for `cols`, and the pointer scratch.
+    fn plan(&mut self, slot: usize, cols: &[Window]) -> (&Plan, &mut Vec<(*const f64, *const f64)>) {
+        if self.plans.len() <= slot { self.plans.resize_with(slot + 1, Plan::default); }
+        self.plans[slot].update(cols, &mut self.events, &mut self.live);
+        (&self.plans[slot], &mut self.ptr)
     }
 }
 
@@ -212,14 +234,14 @@ mod tests {
             let coef: Vec<f64> = (0..windows.len() * k).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.731).collect();
             let base: Vec<f64> = (0..n * k).map(|i| (i as f64 * 0.37).sin()).collect();
             let (mut got, mut want) = (base.clone(), base.clone());
-            corr.apply_all(isa, &mut got, k, &windows, &coef);
+            corr.apply_all(isa, 0, &mut got, k, &windows, &coef);
             for m in 0..k { column_by_column(&mut want, k, m, &windows, |j| coef[j * k + m]); }
             for i in 0..n * k { assert_eq!(got[i].to_bits(), want[i].to_bits(), "apply_all {isa:?} k = {k}, entry {i}"); }
             // One member alone, strided, leaves the others untouched.
             for m in 0..k {
                 let cm: Vec<f64> = (0..windows.len()).map(|j| coef[j * k + m]).collect();
                 let (mut got, mut want) = (base.clone(), base.clone());
-                corr.apply_member(isa, &mut got, k, m, &windows, &cm);
+                corr.apply_member(isa, 1 + m, &mut got, k, m, &windows, &cm);
                 column_by_column(&mut want, k, m, &windows, |j| cm[j]);
                 for i in 0..n * k { assert_eq!(got[i].to_bits(), want[i].to_bits(), "apply_member {isa:?} k = {k}, m = {m}, entry {i}"); }
             }
@@ -236,11 +258,19 @@ mod tests {
         let base: Vec<f64> = (0..n * 4).map(|i| i as f64).collect();
         let (mut got, mut want) = (base.clone(), base.clone());
         let mut corr = Correction::default();
-        corr.apply_all(crate::simd::isa(), &mut got, 4, &windows, &coef);
+        corr.apply_all(crate::simd::isa(), 0, &mut got, 4, &windows, &coef);
         for m in 0..4 { column_by_column(&mut want, 4, m, &windows, |j| coef[j * 4 + m]); }
         assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
         let mut same = base.clone();
-        corr.apply_all(crate::simd::isa(), &mut same, 4, &[], &[]);
+        corr.apply_all(crate::simd::isa(), 0, &mut same, 4, &[], &[]);
         assert_eq!(same, base);
+        // One plan slot, the windows changing between calls (and back): the plan follows them.
+        let other: Vec<Window> = windows.iter().map(|w| Window { lo: w.lo, val: &w.val[..w.val.len() / 2] }).collect();
+        for ws in [&windows, &other, &windows] {
+            let (mut got, mut want) = (base.clone(), base.clone());
+            corr.apply_all(crate::simd::isa(), 0, &mut got, 4, ws, &coef);
+            for m in 0..4 { column_by_column(&mut want, 4, m, ws, |j| coef[j * 4 + m]); }
+            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }

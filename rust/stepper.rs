@@ -209,11 +209,20 @@ impl Flexibility {
         let nc = cw.len();
         if self.g.nrows() != nc { self.g = DMatrix::zeros(nc, nc); }
         for (ci, &wi) in cw.iter().enumerate() {
+            let fi = &funcs[wi][..nfun[wi]];
+            let (lo_i, hi_i) = fi.iter().fold((usize::MAX, 0), |(a, b), &(d, _)| (a.min(d), b.max(d)));
             for (cj, &wj) in cw.iter().enumerate() {
+                let fj = &funcs[wj][..nfun[wj]];
+                // Wheel i outside every column window of wheel j: each term below would be ±0,
+                // and their sum from +0 is +0; skip them (most pairs of a long train).
+                if fj.iter().all(|&(dj, _)| { let c = cache.get(dj); c.lo > hi_i || c.lo + c.val.len() <= lo_i }) {
+                    self.g[(ci, cj)] = 0.0;
+                    continue;
+                }
                 let mut gij = 0.0;
-                for &(dj, cj_) in &funcs[wj][..nfun[wj]] {
+                for &(dj, cj_) in fj {
                     let col = cache.get(dj);
-                    for &(di, ci_) in &funcs[wi][..nfun[wi]] { gij += ci_ * cj_ * col.at(di); }
+                    for &(di, ci_) in fi { gij += ci_ * cj_ * col.at(di); }
                 }
                 self.g[(ci, cj)] = gij;
             }
@@ -769,7 +778,7 @@ impl<'a> Ensemble<'a> {
             let cols: Vec<Window> = used.iter().map(|&(d, _)| window(d)).collect();
             sorted_coef.clear();
             for &(_, slot) in used.iter() { sorted_coef.extend_from_slice(&coef[slot * k..(slot + 1) * k]); }
-            kernel.apply_all(isa, rhs, k, &cols, sorted_coef);
+            kernel.apply_all(isa, 0, rhs, k, &cols, sorted_coef);
         } else {
             for (m, mc) in member_cols.iter_mut().enumerate() {
                 if mc.is_empty() { continue; }
@@ -777,7 +786,7 @@ impl<'a> Ensemble<'a> {
                 let cols: Vec<Window> = mc.iter().map(|&(d, _)| window(d)).collect();
                 sorted_coef.clear();
                 sorted_coef.extend(mc.iter().map(|&(_, slot)| coef[slot * k + m]));
-                kernel.apply_member(isa, rhs, k, m, &cols, sorted_coef);
+                kernel.apply_member(isa, 1 + m, rhs, k, m, &cols, sorted_coef);
             }
         }
     }
