@@ -274,6 +274,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GRAVITY_MPS2", crate::vehicle::GRAVITY)?;
     m.add("DEFAULT_MIN_STEPS_PER_DECK_PERIOD", crate::spec::DEFAULT_MIN_STEPS_PER_DECK_PERIOD)?;
     m.add("DEFAULT_MAX_STEPS", crate::spec::DEFAULT_MAX_STEPS)?;
+    m.add("MAX_ENSEMBLE", crate::stepper::MAX_ENSEMBLE)?;
+    m.add("SIMD", crate::simd::isa().name())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

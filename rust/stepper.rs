@@ -615,10 +615,11 @@ pub fn infrastructure_key(m: &Model) -> u64 {
 }
 
 /// The largest ensemble stepped in lockstep; larger sets of runs on one infrastructure are
-/// stepped as several groups. Measured (BENCHMARKS.md, Ensembles): the gain peaks near 8
-/// members and falls beyond, once the interleaved states (≈ 8 arrays of n × k values: 1.4 MB
-/// at k = 8 on the seed model) outgrow the core's L2 cache.
-pub const MAX_ENSEMBLE: usize = 8;
+/// stepped as several groups. Measured (BENCHMARKS.md, Ensembles), with the kernels compiled
+/// for AVX-512: one group of 16 beats two of 8 (seed ensemble 136 vs 168 ms of stepping per
+/// passage, mixed speeds 278 vs 330): the solve is bound by the latency of its dependent
+/// loads, and 16 lanes are two independent vector chains per row where 8 are one.
+pub const MAX_ENSEMBLE: usize = 16;
 
 /// A failure of one member: its index among the models, and the error.
 pub type MemberError = (usize, TtbiError);

@@ -4,7 +4,7 @@ Cases whose effective infrastructure matrix is identical (same bridge, track, ap
 departure lengths as resolved for the train, time step and Newmark parameters) step in lockstep
 through one factorization: each step does one multi-right-hand-side solve and one Newmark
 right-hand side for the whole group, while every case keeps its own vehicles, contact forces,
-recorder and end time; groups hold at most 8 cases (the gain peaks there, BENCHMARKS.md).
+recorder and end time; groups hold at most ``_core.MAX_ENSEMBLE`` (16) cases (BENCHMARKS.md).
 The grouping is decided in the Rust core from the assembled matrices
 (``rust/ensemble.rs``); cases that fit no group run alone. Each result is bit for bit the one
 ``simulate`` gives for that case (``tests/test_ensemble.py``).

@@ -32,6 +32,7 @@ from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Seque
 
 import numpy as np
 
+from . import _core
 from .config import case_from_dict, case_to_dict, case_to_toml
 from .model import Case, CaseError
 
@@ -302,9 +303,9 @@ def _chunks(cases: Sequence[Tuple[int, Case]], n_workers: int, chunk_size: Optio
     for item in cases:
         groups.setdefault(_infrastructure(item[1]), []).append(item)
     if chunk_size is None:
-        # about four chunks per worker keeps every worker busy to the end; at most 8 cases lose
-        # little when a sweep is killed
-        chunk_size = max(1, min(8, math.ceil(len(cases) / (4 * max(1, n_workers)))))
+        # about four chunks per worker keeps every worker busy to the end; a chunk is at most
+        # one lockstep group of the core (and loses little when a sweep is killed)
+        chunk_size = max(1, min(_core.MAX_ENSEMBLE, math.ceil(len(cases) / (4 * max(1, n_workers)))))
     out = []
     for g in groups.values():
         out += [g[i:i + chunk_size] for i in range(0, len(g), chunk_size)]
