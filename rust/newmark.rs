@@ -75,11 +75,33 @@ impl Newmark {
 }
 
 multiversion! { fn update_checked_isa<>(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) => update_checked_kernel }
+multiversion! { fn update_predict_isa<>(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], q1: &mut [f64], q2: &mut [f64], ok: &mut bool) => update_predict_kernel }
 multiversion! { fn predictors_isa<>(nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) => predictors_kernel }
 multiversion! { fn gather_isa<const W: usize>(rhs: &NewmarkRhs, k: usize, m0: usize, y: &mut [f64]) => gather_kernel }
 
 #[inline(always)]
 fn update_checked_kernel(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) { *ok = nm.update_checked_body(u_new, u, v, a) }
+/// `Newmark::update_checked_body` and `Newmark::predictors` of the new state, entry by entry
+/// (the same expressions, so the same bits as the two passes).
+#[inline(always)]
+fn update_predict_kernel(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], q1: &mut [f64], q2: &mut [f64], ok: &mut bool) {
+    let n = u.len();
+    let (u_new, v, a, q1, q2) = (&u_new[..n], &mut v[..n], &mut a[..n], &mut q1[..n], &mut q2[..n]);
+    let mut fin = true;
+    for i in 0..n {
+        let a_new = nm.a0 * (u_new[i] - u[i]) - nm.a2 * v[i] - nm.a3 * a[i];
+        let v_new = v[i] + nm.dt * ((1.0 - nm.gamma) * a[i] + nm.gamma * a_new);
+        let u_n = u_new[i];
+        v[i] = v_new;
+        a[i] = a_new;
+        u[i] = u_n;
+        q1[i] = nm.a0 * u_n + nm.a2 * v_new + nm.a3 * a_new;
+        q2[i] = nm.a1 * u_n + nm.a4 * v_new + nm.a5 * a_new;
+        // finite ⇔ x − x == 0 (NaN and ±∞ give NaN): one subtraction, branch-free.
+        fin &= (a_new - a_new) + (v_new - v_new) + (u_n - u_n) == 0.0;
+    }
+    *ok = fin;
+}
 #[inline(always)]
 fn predictors_kernel(nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) { nm.predictors(u, v, a, q1, q2) }
 #[inline(always)]
@@ -127,19 +149,40 @@ impl NewmarkRhs {
     }
 
     /// y = M q1 + C q2 with q1 = a0 u + a2 v + a3 a and q2 = a1 u + a4 v + a5 a, for the k runs
-    /// interleaved in u, v, a and y (length n·k).
+    /// interleaved in u, v, a and y (length n·k): `set_predictors`, then `gather_predictors`.
     pub fn compute(&mut self, nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], k: usize, y: &mut [f64]) {
+        self.set_predictors(nm, u, v, a, k);
+        self.gather_predictors(k, y);
+    }
+
+    /// Store q1 and q2 of the state (u, v, a) of k interleaved runs.
+    pub fn set_predictors(&mut self, nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], k: usize) {
         let n = self.n;
-        assert!(u.len() == n * k && v.len() == n * k && a.len() == n * k && y.len() == n * k, "Newmark right-hand side: n × k");
+        assert!(u.len() == n * k && v.len() == n * k && a.len() == n * k, "Newmark predictors: n × k");
         self.q1.resize(n * k, 0.0);
         self.q2.resize(n * k, 0.0);
-        if k == 1 {
-            nm.predictors(u, v, a, &mut self.q1, &mut self.q2);
-            self.gather_one(y);
-            return;
-        }
+        predictors_isa(crate::simd::isa(), nm, u, v, a, &mut self.q1, &mut self.q2);
+    }
+
+    /// The Newmark update of k interleaved runs (`Newmark::update_checked`) fused with
+    /// `set_predictors` of the new state: one pass over the state instead of two. Returns
+    /// whether every new u, v, a is finite.
+    pub fn update_and_predict(&mut self, nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
+        let nk = u.len();
+        assert!(u_new.len() == nk && v.len() == nk && a.len() == nk && nk % self.n.max(1) == 0, "Newmark update: n × k");
+        self.q1.resize(nk, 0.0);
+        self.q2.resize(nk, 0.0);
+        let mut ok = true;
+        update_predict_isa(crate::simd::isa(), nm, u_new, u, v, a, &mut self.q1, &mut self.q2, &mut ok);
+        ok
+    }
+
+    /// y = M q1 + C q2 from the stored predictors of k interleaved runs.
+    pub fn gather_predictors(&self, k: usize, y: &mut [f64]) {
+        let n = self.n;
+        assert!(self.q1.len() == n * k && self.q2.len() == n * k && y.len() == n * k, "Newmark right-hand side: n × k");
+        if k == 1 { self.gather_one(y); return; }
         let isa = crate::simd::isa();
-        predictors_isa(isa, nm, u, v, a, &mut self.q1, &mut self.q2);
         let mut m0 = 0;
         while m0 < k {
             // Blocks of 16, 8, 4, 2, 1 runs: fixed-width accumulators the compiler keeps in registers.
@@ -262,6 +305,20 @@ mod tests {
             let mut y = vec![0.0; n * k];
             op.compute(&nm, &u, &v, &a, k, &mut y);
             for run in 0..k { for i in 0..n { assert_eq!(y[i * k + run].to_bits(), single[run][i].to_bits()); } }
+            // The fused update + predictors equals the update followed by the predictors, bit for bit.
+            let u_new: Vec<f64> = (0..n * k).map(|p| u[p] + 1e-3 * (p as f64).sin()).collect();
+            let (mut u2, mut v2, mut a2) = (u.clone(), v.clone(), a.clone());
+            assert!(nm.update_checked(&u_new, &mut u2, &mut v2, &mut a2));
+            let (mut q1, mut q2) = (vec![0.0; n * k], vec![0.0; n * k]);
+            nm.predictors(&u2, &v2, &a2, &mut q1, &mut q2);
+            let (mut u3, mut v3, mut a3) = (u.clone(), v.clone(), a.clone());
+            assert!(op.update_and_predict(&nm, &u_new, &mut u3, &mut v3, &mut a3));
+            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&u2) == bits(&u3) && bits(&v2) == bits(&v3) && bits(&a2) == bits(&a3));
+            assert!(bits(&q1) == bits(&op.q1) && bits(&q2) == bits(&op.q2));
+            let mut bad = u_new.clone();
+            bad[n * k / 2] = f64::NAN;
+            assert!(!op.update_and_predict(&nm, &bad, &mut u3, &mut v3, &mut a3), "a non-finite new state is reported");
         }
     }
 }

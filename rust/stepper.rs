@@ -211,12 +211,14 @@ impl Flexibility {
         for (ci, &wi) in cw.iter().enumerate() {
             let fi = &funcs[wi][..nfun[wi]];
             let (lo_i, hi_i) = fi.iter().fold((usize::MAX, 0), |(a, b), &(d, _)| (a.min(d), b.max(d)));
-            for (cj, &wj) in cw.iter().enumerate() {
+            // G is symmetric (K̂⁻¹ is): the upper triangle is computed, the lower mirrors it.
+            for (cj, &wj) in cw.iter().enumerate().skip(ci) {
                 let fj = &funcs[wj][..nfun[wj]];
                 // Wheel i outside every column window of wheel j: each term below would be ±0,
                 // and their sum from +0 is +0; skip them (most pairs of a long train).
                 if fj.iter().all(|&(dj, _)| { let c = cache.get(dj); c.lo > hi_i || c.lo + c.val.len() <= lo_i }) {
                     self.g[(ci, cj)] = 0.0;
+                    self.g[(cj, ci)] = 0.0;
                     continue;
                 }
                 let mut gij = 0.0;
@@ -225,6 +227,7 @@ impl Flexibility {
                     for &(di, ci_) in fi { gij += ci_ * cj_ * col.at(di); }
                 }
                 self.g[(ci, cj)] = gij;
+                self.g[(cj, ci)] = gij;
             }
         }
     }
@@ -641,6 +644,8 @@ impl<'a> Ensemble<'a> {
             for i in 0..n { u[i * k + m] = u0[i]; v[i * k + m] = v0[i]; a[i * k + m] = a0[i]; }
             members.push(s);
         }
+        let mut shared = shared;
+        shared.rhs_op.set_predictors(&shared.nm, &u, &v, &a, k);
         Ok(Ensemble {
             shared, members, ids: (0..size).collect(), lanes: (0..size).collect(), width: k, u, v, a, rhs: vec![0.0; n * k], step: 0, size,
             slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
@@ -673,7 +678,7 @@ impl<'a> Ensemble<'a> {
     /// Members whose run has ended leave the group: their lane is zeroed, and the arrays
     /// shrink to a narrower width once the live members fit it.
     fn retire(&mut self, outputs: &mut [Option<RunOutput>], t_loop: &Instant, done_before: &mut usize) {
-        let k = self.width;
+        let (k, before) = (self.width, self.members.len());
         let mut m = self.members.len();
         while m > 0 {
             m -= 1;
@@ -693,6 +698,11 @@ impl<'a> Ensemble<'a> {
             self.lanes = (0..self.members.len()).collect();
             self.width = w;
         }
+        if self.members.len() < before {
+            // The stored predictors follow the zeroed and re-laid-out state.
+            let Shared { rhs_op, nm, .. } = &mut self.shared;
+            rhs_op.set_predictors(nm, &self.u, &self.v, &self.a, self.width);
+        }
     }
 
     fn step(&mut self) -> std::result::Result<(), MemberError> {
@@ -702,7 +712,8 @@ impl<'a> Ensemble<'a> {
         let nm = self.shared.nm;
         let t = step as f64 * nm.dt;
         // Infrastructure predictors of all members: u* = K̂⁻¹ (M q1 + C q2 − B_p F_p).
-        self.shared.rhs_op.compute(&nm, &self.u, &self.v, &self.a, k, &mut self.rhs);
+        // (q1, q2 of the current state were stored by the previous step's update.)
+        self.shared.rhs_op.gather_predictors(k, &mut self.rhs);
         for (s, &m) in self.members.iter_mut().zip(&self.lanes) { s.load(t, &mut self.rhs, k, m); }
         if k == 1 { self.shared.fact.solve_in_place(&mut self.rhs); } else { self.shared.fact.solve_many_in_place(&mut self.rhs, k); }
         // Each member's vehicles and contact forces.
@@ -715,7 +726,7 @@ impl<'a> Ensemble<'a> {
         }
         self.correct(k);
         // A non-finite infrastructure state stops the run on the step it appears.
-        let ok = nm.update_checked(&self.rhs, &mut self.u, &mut self.v, &mut self.a);
+        let ok = self.shared.rhs_op.update_and_predict(&nm, &self.rhs, &mut self.u, &mut self.v, &mut self.a);
         if !ok {
             let bad = (0..self.u.len()).find(|&p| !(self.u[p].is_finite() && self.v[p].is_finite() && self.a[p].is_finite())).unwrap_or(0);
             let (i, lane) = (bad / k, bad % k);
