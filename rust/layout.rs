@@ -333,13 +333,29 @@ impl Layout {
     /// The running-surface displacement at x as a functional: Σ N_i u[dof_i].
     /// Empty outside the surface (rigid ground).
     pub fn surface_functional(&self, x: f64, out: &mut [(usize, f64); 4]) -> usize {
+        let mut from = usize::MAX;
+        self.surface_functional_near(x, &mut from, out)
+    }
+
+    /// `surface_functional`, the element searched from `near` (the element found last time for
+    /// this wheel, updated): a wheel moves at most one element per step, so this is a step or
+    /// two instead of a binary search. The same element as the search, hence the same result.
+    pub fn surface_functional_near(&self, x: f64, near: &mut usize, out: &mut [(usize, f64); 4]) -> usize {
         let s = &self.surface;
         if s.is_empty() { return 0; }
         let first = s[0].x0;
         let last = s[s.len() - 1].x0 + s[s.len() - 1].length;
         if x < first - 1e-12 || x > last + 1e-12 { return 0; }
-        // Last element whose start is <= x.
-        let e = s.partition_point(|el| el.x0 <= x).saturating_sub(1);
+        // The last element whose start is <= x (the first when x lies before it).
+        let starts_after = |e: usize| e + 1 >= s.len() || s[e + 1].x0 > x;
+        let mut e = *near;
+        if e < s.len() && s[e].x0 <= x {
+            while !starts_after(e) && e - *near < 4 { e += 1; }
+        }
+        if !(e < s.len() && s[e].x0 <= x && starts_after(e)) {
+            e = s.partition_point(|el| el.x0 <= x).saturating_sub(1);
+        }
+        *near = e;
         let el = &s[e];
         let n = beam::shape((x - el.x0).clamp(0.0, el.length), el.length);
         let mut k = 0;

@@ -4,7 +4,10 @@
 //! Modules, one concept each: `beam` (Hermite element), `spec` (input contract), `layout`
 //! (geometry and DOF numbering), `assembly` (matrices, Rayleigh damping), `vehicle`,
 //! `contact` (laws and Newton), `newmark`, `sparse` (faer Cholesky), `statics` (initial
-//! equilibrium), `stepper` (time loop, lockstep ensembles), `ensemble` (grouping many runs), `recorder`; `python` holds the pyo3 bindings only.
+//! equilibrium), `stepper` (time loop, lockstep ensembles), `correction` (the contact
+//! correction u −= K̂⁻¹ B f over cached columns), `simd` (run-time choice of the vector
+//! instructions the ensemble kernels use), `ensemble` (grouping many runs), `recorder`; `python`
+//! holds the pyo3 bindings only.
 pub mod assembly;
 pub mod baseline;
 pub mod beam;

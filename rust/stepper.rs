@@ -10,11 +10,12 @@
 //! constants) advance in lockstep as one ensemble: `Shared` owns what they share (the factor,
 //! the Newmark right-hand-side operator, the column cache), each `Stepper` owns one run (its
 //! vehicles, wheels, contact Newton, recorder, end step). Their infrastructure states are
-//! interleaved (DOF i of member m at i·k + m), so each step does one right-hand-side gather
-//! and one k-column solve for all. A run alone is the one-member ensemble: there is one step.
-//! Every member's arithmetic is independent of k and of the other members (the kernels are
-//! per-column exact, the contact correction is applied column by column in DOF order), so a
-//! member's result is bit-identical to the same run alone.
+//! interleaved (DOF i of member m at i·k + m; k rounded up to a kernel width, lanes without a
+//! member hold zeros), so each step does one right-hand-side gather and one k-column solve for
+//! all. A run alone is the one-member ensemble: there is one step. Every member's arithmetic is
+//! independent of k, of the other members and of the CPU's vector instructions (the kernels
+//! are per-column exact; the contact correction sums each entry's columns in DOF order,
+//! correction.rs; simd.rs), so a member's result is bit-identical to the same run alone.
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::time::Instant;
@@ -175,7 +176,7 @@ impl Shared {
         Ok(Shared {
             nm, fact, rhs_op: NewmarkRhs::new(&model.infra.m, &model.infra.c),
             cache: ColumnCache::new(&model.layout.dof_x, model.spec.solver.response_drop_tolerance),
-            flex: Flexibility { key: Vec::new(), g: DMatrix::zeros(0, 0) },
+            flex: Flexibility { key: Vec::new(), g: DMatrix::zeros(0, 0), span: Vec::new() },
             dof_x: model.layout.dof_x.clone(), h_max, n, setup_s: t0.elapsed().as_secs_f64(),
         })
     }
@@ -188,6 +189,8 @@ impl Shared {
 struct Flexibility {
     key: Vec<(usize, u64)>,
     g: DMatrix<f64>,
+    /// Scratch: per contact wheel, (its lowest and highest DOF, the rows its columns span).
+    span: Vec<((usize, usize), (usize, usize))>,
 }
 
 impl Flexibility {
@@ -208,15 +211,24 @@ impl Flexibility {
         }
         let nc = cw.len();
         if self.g.nrows() != nc { self.g = DMatrix::zeros(nc, nc); }
+        // Per wheel: the range of its DOFs, and the rows its columns' windows span.
+        self.span.clear();
+        for &w in cw {
+            let f = &funcs[w][..nfun[w]];
+            let dofs = f.iter().fold((usize::MAX, 0), |(a, b), &(d, _)| (a.min(d), b.max(d)));
+            let rows = f.iter().fold((usize::MAX, 0), |(a, b), &(d, _)| { let c = cache.get(d); (a.min(c.lo), b.max(c.lo + c.val.len())) });
+            self.span.push((dofs, rows));
+        }
         for (ci, &wi) in cw.iter().enumerate() {
             let fi = &funcs[wi][..nfun[wi]];
-            let (lo_i, hi_i) = fi.iter().fold((usize::MAX, 0), |(a, b), &(d, _)| (a.min(d), b.max(d)));
+            let (lo_i, hi_i) = self.span[ci].0;
             // G is symmetric (K̂⁻¹ is): the upper triangle is computed, the lower mirrors it.
             for (cj, &wj) in cw.iter().enumerate().skip(ci) {
                 let fj = &funcs[wj][..nfun[wj]];
-                // Wheel i outside every column window of wheel j: each term below would be ±0,
-                // and their sum from +0 is +0; skip them (most pairs of a long train).
-                if fj.iter().all(|&(dj, _)| { let c = cache.get(dj); c.lo > hi_i || c.lo + c.val.len() <= lo_i }) {
+                // Wheel i outside the rows of wheel j's column windows: each term below would
+                // be ±0, and their sum from +0 is +0; skip them (most pairs of a long train).
+                let (r0, r1) = self.span[cj].1;
+                if r0 > hi_i || r1 <= lo_i {
                     self.g[(ci, cj)] = 0.0;
                     self.g[(cj, ci)] = 0.0;
                     continue;
@@ -261,6 +273,8 @@ pub struct Stepper<'a> {
     funcs: Vec<[(usize, f64); 4]>,
     nfun: Vec<usize>,
     hints: Vec<usize>,
+    /// Running-surface element of each wheel at the last step (where the search starts).
+    elem: Vec<usize>,
     rail: Vec<f64>,
     irr: Vec<f64>,
     wx: Vec<f64>,
@@ -350,7 +364,7 @@ impl<'a> Stepper<'a> {
             f: cw.iter().map(|&w| st.f[w]).collect(), f_all: st.f.clone(),
             newton: ContactNewton::new(nc), newton_tol: spec.solver.newton_tolerance * force_scale,
             g: DMatrix::zeros(nc, nc), d_star: vec![0.0; nc],
-            funcs: vec![[(0usize, 0.0f64); 4]; nw], nfun: vec![0; nw], hints: vec![0; nw],
+            funcs: vec![[(0usize, 0.0f64); 4]; nw], nfun: vec![0; nw], hints: vec![0; nw], elem: vec![0; nw],
             rail: vec![0.0; nw], irr: vec![0.0; nw], wx: vec![0.0; nw], rec,
             it_total: 0, it_max: 0, loss_steps: vec![0; nw], loss_any_steps: 0, static_f: st.f, setup_s: 0.0, n_steps,
         };
@@ -363,7 +377,7 @@ impl<'a> Stepper<'a> {
     /// Surface functionals of every wheel at time t.
     fn locate(&mut self, t: f64) {
         let model = self.model;
-        for w in 0..model.wheels.len() { self.nfun[w] = model.layout.surface_functional(model.wheel_x(w, t), &mut self.funcs[w]); }
+        for w in 0..model.wheels.len() { self.nfun[w] = model.layout.surface_functional_near(model.wheel_x(w, t), &mut self.elem[w], &mut self.funcs[w]); }
     }
 
     /// Start of a step: wheel positions, and the prescribed axle loads into this member's

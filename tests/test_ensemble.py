@@ -160,3 +160,28 @@ def test_an_exception_in_progress_stops_the_ensemble():
         raise KeyboardInterrupt("user stop")
     with pytest.raises(KeyboardInterrupt, match="user stop"):
         ttbi.simulate_many(mixed_cases()[:2], progress=stop)
+
+
+def test_results_do_not_depend_on_the_vector_instructions():
+    """The k-wide kernels are compiled for AVX-512, AVX2 and baseline x86-64 and chosen at run
+    time (rust/simd.rs). Separate multiplies and adds in the same order per lane round the same
+    on every ISA, so forcing the baseline (TTBI_SIMD=baseline, read when the core first uses it:
+    a fresh process) must give the same bits as the CPU's widest ISA."""
+    import os
+    import subprocess
+    import sys
+    code = ("import sys, json, hashlib, numpy as np, ttbi; sys.path.insert(0, %r); import test_ensemble as t; "
+            "cases = t.mixed_cases()[:5]; rs = ttbi._core.simulate_many([json.dumps(ttbi.build_spec(c)) for c in cases], False, None); "
+            "h = hashlib.sha256(); [h.update(np.ascontiguousarray(r[k]).tobytes()) for r in rs for k in t.HISTORIES]; "
+            "print(ttbi._core.SIMD, h.hexdigest())") % os.path.dirname(os.path.abspath(__file__))
+    out = {}
+    for isa in ("baseline", "avx2", "default"):
+        env = dict(os.environ)
+        env.pop("TTBI_SIMD", None)
+        if isa != "default":
+            env["TTBI_SIMD"] = isa
+        used, digest = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout.split()
+        out[used] = digest
+    print("ISAs run:", sorted(out))
+    assert "baseline" in out
+    assert len(set(out.values())) == 1, out

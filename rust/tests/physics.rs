@@ -146,3 +146,24 @@ fn ensemble_members_are_bitwise_the_runs_alone() {
     }
     assert!(many[0].info.n_steps > many[2].info.n_steps, "the slower member runs longer");
 }
+
+#[test]
+fn element_search_from_the_last_element_equals_the_binary_search() {
+    // Wheels move forward a fraction of an element per step, jump, and start anywhere: the
+    // search from the last element must give exactly the functional of the binary search.
+    let sprung = r#"{"type": "sprung_mass", "mass_kg": 5750, "stiffness_N_per_m": 1.595e6, "damping_Ns_per_m": 1e4, "wheel_mass_kg": 700, "length_m": 0}"#;
+    let m = Model::build(spec(sprung, "hertz", 0.02, 0.0)).unwrap();
+    let lay = &m.layout;
+    let (x0, x1) = (lay.surface[0].x0 - 0.5, lay.surface.last().map(|e| e.x0 + e.length).unwrap() + 0.5);
+    let mut xs: Vec<f64> = (0..4000).map(|i| x0 + (x1 - x0) * i as f64 / 3999.0).collect();
+    xs.extend([x1, x0, 7.3, 7.3, 2.0, 29.999, 30.0, 30.0 + 1e-13, 15.0, 0.0, -1e-13]);
+    xs.extend(lay.surface.iter().map(|e| e.x0));
+    let mut near = 0usize;
+    for &x in &xs {
+        let (mut a, mut b) = ([(0usize, 0.0f64); 4], [(0usize, 0.0f64); 4]);
+        let na = lay.surface_functional(x, &mut a);
+        let nb = lay.surface_functional_near(x, &mut near, &mut b);
+        assert_eq!(na, nb, "x = {x}");
+        for i in 0..na { assert!(a[i].0 == b[i].0 && a[i].1.to_bits() == b[i].1.to_bits(), "x = {x}"); }
+    }
+}
