@@ -49,15 +49,9 @@ impl Newmark {
         }
     }
     /// `update`, and whether every new u, v, a is finite (checked in the same pass, so a
-    /// non-finite state is caught on the step it appears at almost no cost). Compiled for the
-    /// CPU's vector instructions (simd.rs: the same bits on every ISA).
+    /// non-finite state is caught on the step it appears at almost no cost). The stepper uses
+    /// `NewmarkRhs::update_and_predict`, this fused with the next predictors; this is its reference.
     pub fn update_checked(&self, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
-        let mut ok = true;
-        update_checked_isa(crate::simd::isa(), self, u_new, u, v, a, &mut ok);
-        ok
-    }
-    #[inline(always)]
-    fn update_checked_body(&self, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
         let n = u.len();
         assert!(u_new.len() == n && v.len() == n && a.len() == n);
         let mut ok = true;
@@ -74,14 +68,11 @@ impl Newmark {
     }
 }
 
-multiversion! { fn update_checked_isa<>(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) => update_checked_kernel }
 multiversion! { fn update_predict_isa<>(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], q1: &mut [f64], q2: &mut [f64], ok: &mut bool) => update_predict_kernel }
 multiversion! { fn predictors_isa<>(nm: &Newmark, u: &[f64], v: &[f64], a: &[f64], q1: &mut [f64], q2: &mut [f64]) => predictors_kernel }
 multiversion! { fn gather_isa<const W: usize>(rhs: &NewmarkRhs, k: usize, m0: usize, y: &mut [f64]) => gather_kernel }
 
-#[inline(always)]
-fn update_checked_kernel(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], ok: &mut bool) { *ok = nm.update_checked_body(u_new, u, v, a) }
-/// `Newmark::update_checked_body` and `Newmark::predictors` of the new state, entry by entry
+/// `Newmark::update_checked` and `Newmark::predictors` of the new state, entry by entry
 /// (the same expressions, so the same bits as the two passes).
 #[inline(always)]
 fn update_predict_kernel(nm: &Newmark, u_new: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64], q1: &mut [f64], q2: &mut [f64], ok: &mut bool) {

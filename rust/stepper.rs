@@ -594,7 +594,7 @@ pub struct Ensemble<'a> {
     users: Vec<(usize, usize)>,
     member_cols: Vec<Vec<(usize, usize)>>,
     /// The used columns' coefficients in column order, and the correction kernel's scratch.
-    delta: Vec<f64>,
+    sorted_coef: Vec<f64>,
     kernel: Correction,
 }
 
@@ -663,7 +663,7 @@ impl<'a> Ensemble<'a> {
         Ok(Ensemble {
             shared, members, ids: (0..size).collect(), lanes: (0..size).collect(), width: k, u, v, a, rhs: vec![0.0; n * k], step: 0, size,
             slot_of_dof: vec![usize::MAX; n], used: Vec::new(), coef: Vec::new(), users: Vec::new(),
-            member_cols: Vec::new(), delta: Vec::new(), kernel: Correction::default(),
+            member_cols: Vec::new(), sorted_coef: Vec::new(), kernel: Correction::default(),
         })
     }
 
@@ -796,7 +796,7 @@ impl<'a> Ensemble<'a> {
         if used.is_empty() { return; }
         let cache = &self.shared.cache;
         let window = |d: usize| { let c = cache.get(d); Window { lo: c.lo, val: &c.val } };
-        let (rhs, sorted_coef, kernel) = (&mut self.rhs, &mut self.delta, &mut self.kernel);
+        let (rhs, sorted_coef, kernel) = (&mut self.rhs, &mut self.sorted_coef, &mut self.kernel);
         let isa = crate::simd::isa();
         if users.iter().all(|u| u.0 == live) {
             // Every member uses every column (same speed and train): all k at once.
