@@ -292,6 +292,19 @@ mod tests {
         // The memo returns what the computation gives; eigenvalues alone are the full
         // decomposition's bit for bit.
         assert_eq!(deck_frequencies(&dk, dk.mu).unwrap(), (w1, w2));
+        // Every input is in the memo's key: a changed mass, support, stiffness or node misses
+        // and gets its own frequencies.
+        let mut spring = dk.clone();
+        spring.supports[1] = (nn - 1, Some(1e9), 0.0);
+        let mut stiffer = dk.clone();
+        stiffer.ei *= 2.0;
+        let mut moved = dk.clone();
+        moved.nodes_x[50] += 0.01;
+        for (d, mu) in [(&dk, 2.0 * dk.mu), (&spring, dk.mu), (&stiffer, dk.mu), (&moved, dk.mu)] {
+            let (m, fresh) = (deck_frequencies(d, mu).unwrap(), deck_frequencies_dense(d, mu).unwrap());
+            assert_eq!(m, fresh);
+            assert_ne!(m, (w1, w2));
+        }
         let again = deck_frequencies_dense(&dk, dk.mu).unwrap();
         assert_eq!((again.0.to_bits(), again.1.to_bits()), (w1.to_bits(), w2.to_bits()));
         let (kr, mr) = reduced_matrices(&dk, dk.mu);

@@ -75,6 +75,11 @@ impl Plan {
     }
 }
 
+/// Every window ends within n = len / k rows (checked without overflow: the kernels rely on it).
+fn fits(cols: &[Window], k: usize, len: usize) -> bool {
+    cols.iter().all(|c| c.lo.checked_add(c.val.len()).and_then(|e| e.checked_mul(k)).is_some_and(|e| e <= len))
+}
+
 /// Scratch space and segment plans, reused from step to step (no allocation once warm).
 #[derive(Default)]
 pub struct Correction {
@@ -89,7 +94,7 @@ impl Correction {
     /// has a coefficient, possibly zero, for every column). `plan`: the caller's slot for the
     /// segment plan of these windows (any small integer; a slot per distinct caller).
     pub fn apply_all(&mut self, isa: Isa, plan: usize, rhs: &mut [f64], k: usize, cols: &[Window], coef: &[f64]) {
-        assert!(coef.len() == cols.len() * k && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
+        assert!(coef.len() == cols.len() * k && fits(cols, k, rhs.len()), "correction: sizes");
         let (plan, ptr) = self.plan(plan, cols);
         for &(s0, s1, a0, a1) in &plan.segs {
             ptr.clear();
@@ -111,7 +116,7 @@ impl Correction {
 
     /// rhs[r·k + m] −= Σ_j coef[j] · cols[j] at row r, for member m only (`plan` as in `apply_all`).
     pub fn apply_member(&mut self, isa: Isa, plan: usize, rhs: &mut [f64], k: usize, m: usize, cols: &[Window], coef: &[f64]) {
-        assert!(m < k && coef.len() == cols.len() && cols.iter().all(|c| (c.lo + c.val.len()) * k <= rhs.len()), "correction: sizes");
+        assert!(m < k && coef.len() == cols.len() && fits(cols, k, rhs.len()), "correction: sizes");
         let (plan, ptr) = self.plan(plan, cols);
         for &(s0, s1, a0, a1) in &plan.segs {
             ptr.clear();
@@ -141,6 +146,7 @@ multiversion! { unsafe fn rows_any_isa<>(out: &mut [f64], k: usize, ptr: &[(*con
 /// Every val_c is valid for out's row count reads, every s_c for one.
 #[inline(always)]
 unsafe fn rows_one(out: &mut [f64], stride: usize, ptr: &[(*const f64, *const f64)]) {
+    if out.is_empty() { return; }
     #[inline(always)]
     unsafe fn block<const R: usize>(out: &mut [f64], stride: usize, ptr: &[(*const f64, *const f64)], i: usize) {
         let mut acc = [0.0f64; R];

@@ -12,7 +12,7 @@ pub mod assembly;
 pub mod baseline;
 pub mod beam;
 pub mod contact;
-pub mod correction;
+pub(crate) mod correction;
 pub mod ensemble;
 pub mod error;
 pub mod irregularity;

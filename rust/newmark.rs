@@ -207,9 +207,10 @@ impl NewmarkRhs {
     #[inline(always)]
     fn gather<const W: usize>(&self, k: usize, m0: usize, y: &mut [f64]) {
         let (q1, q2) = (&self.q1, &self.q2);
+        assert!(m0 + W <= k && q1.len() == self.n * k && q2.len() == self.n * k && y.len() == self.n * k, "Newmark right-hand side: n × k");
         // SAFETY: built in `new` from triplets of n × n matrices: row_ptr has n + 1
         // non-decreasing entries ending at col_idx.len() == m.len() == c.len(), every column
-        // index is < n; q1, q2 and y have length n·k (asserted in `compute`) and m0 + W <= k.
+        // index is < n; q1, q2 and y have length n·k and m0 + W <= k (asserted above).
         // Unchecked loads halve the cost of this gather, the largest part of a step after the solve.
         unsafe {
             for i in 0..self.n {

@@ -41,8 +41,13 @@ impl Isa {
 fn detected() -> Level {
     #[cfg(target_arch = "x86_64")]
     {
-        if is_x86_feature_detected!("avx512f") { return Level::Avx512; }
-        if is_x86_feature_detected!("avx2") { return Level::Avx2; }
+        // Each level checks every feature its `target_feature` set turns on (avx512f implies
+        // avx2, fma and f16c to the compiler), so a CPU reporting avx512f without the others
+        // (a masked CPUID in a VM) is never given code it cannot run.
+        let avx2 = is_x86_feature_detected!("avx2");
+        let avx512 = avx2 && is_x86_feature_detected!("fma") && is_x86_feature_detected!("f16c") && is_x86_feature_detected!("avx512f");
+        if avx512 { return Level::Avx512; }
+        if avx2 { return Level::Avx2; }
     }
     Level::Baseline
 }
@@ -70,6 +75,8 @@ macro_rules! multiversion {
         $(#[$doc])*
         #[allow(clippy::too_many_arguments, unused_unsafe)]
         $vis fn $name<$(const $c: usize),*>(isa: $crate::simd::Isa, $($a: $t),*) {
+            // `body` must be a safe fn (this coercion fails to compile otherwise).
+            let _: fn($($t),*) = $body::<$($c),*>;
             // SAFETY: `body` is safe; the ISA is one the CPU has.
             unsafe { $crate::simd::multiversion!(@call isa, $body, [$($c),*], ($($a: $t),*)) }
         }

@@ -880,6 +880,8 @@ mod fault_tests {
             let m = model(FORCE, "hertz");
             let mut e = Ensemble::new(&[&m], false).unwrap();
             for _ in 0..200 { e.step().unwrap(); }
+            // (The stored predictors were computed from the finite state: the value enters
+            // the arithmetic at this step's update, which must catch it.)
             e.v[40] = bad;
             let msg = divergence(e.step().unwrap_err());
             assert!(msg.contains("(step 201)") && msg.contains("non-finite infrastructure state") && msg.contains("likely causes"), "{msg}");

@@ -183,5 +183,20 @@ def test_results_do_not_depend_on_the_vector_instructions():
         used, digest = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout.split()
         out[used] = digest
     print("ISAs run:", sorted(out))
+    if len(out) < 2:
+        pytest.skip(f"this CPU runs only {sorted(out)}: nothing to compare")
     assert "baseline" in out
     assert len(set(out.values())) == 1, out
+
+
+def test_members_of_one_speed_equal_the_runs_alone():
+    """Members at one speed and train share every correction column (the all-members kernel of
+    rust/correction.rs, k-wide): three seeds, a lane of four left empty."""
+    base = ttbi.Case(irregularity=fra(1), solver=ttbi.Solver(**SHORT)).with_speed_kmh(80.0)
+    cases = [base.replace(irregularity=fra(s)) for s in (1, 2, 3)]
+    alone = [raw_alone(c) for c in cases]
+    many = ttbi._core.simulate_many([json.dumps(ttbi.build_spec(c)) for c in cases], False, None)
+    assert [r["info"]["ensemble_size"] for r in many] == [3, 3, 3]
+    for i, (r, b) in enumerate(zip(many, alone)):
+        assert compare(i, r, b, HISTORIES) == 0.0
+    assert not np.array_equal(many[0]["contact_force"], many[1]["contact_force"]), "the seeds give different runs"
