@@ -26,6 +26,8 @@ pub mod sparse;
 pub mod spec;
 pub mod statics;
 pub mod stepper;
+#[doc(hidden)]
+pub mod testing;
 pub mod vehicle;
 
 #[cfg(feature = "python")]

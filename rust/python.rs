@@ -262,6 +262,7 @@ fn hertz_coefficient(wheel_radius_m: f64) -> f64 { crate::contact::hertz_coeffic
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    if let Some(e) = crate::simd::env_error() { return Err(PyValueError::new_err(e)); }
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(timing_references, m)?)?;

@@ -52,9 +52,21 @@ fn detected() -> Level {
     Level::Baseline
 }
 
+/// The values TTBI_SIMD may take.
+pub const SIMD_NAMES: [&str; 3] = ["baseline", "avx2", "avx512"];
+
+/// Why the TTBI_SIMD environment variable is not usable, if it is set to a name that is not
+/// one of `SIMD_NAMES` (the bindings refuse to load then, naming it).
+pub fn env_error() -> Option<String> {
+    let v = std::env::var("TTBI_SIMD").ok()?;
+    if SIMD_NAMES.contains(&v.as_str()) { return None; }
+    Some(format!("environment variable TTBI_SIMD = {v:?}: allowed: \"baseline\", \"avx2\", \"avx512\" (or unset: the CPU's widest)"))
+}
+
 /// The ISA the kernels use: the CPU's widest, or a narrower one named by the environment
-/// variable TTBI_SIMD (baseline, avx2, avx512; read once). A name the CPU cannot run, or an
-/// unknown name, is ignored (the detected ISA is used).
+/// variable TTBI_SIMD (`SIMD_NAMES`; read once). A wider name than the CPU runs gives the
+/// CPU's widest (the same bits either way); an unknown name is refused at import (`env_error`)
+/// and ignored here.
 pub fn isa() -> Isa {
     static ISA: OnceLock<Isa> = OnceLock::new();
     *ISA.get_or_init(|| {

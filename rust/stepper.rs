@@ -845,27 +845,9 @@ mod fault_tests {
     //! A non-finite value injected into one member's state must stop the run on the very step
     //! it first enters the arithmetic, with time, step, wheelset and cause, and never panic.
     use super::*;
-    use crate::spec::ModelSpec;
 
     fn model(vehicle: &str, contact: &str) -> Model {
-        let json = format!(r#"{{
-          "schema_version": 2,
-          "vehicles": [{vehicle}], "speed_mps": 25.0,
-          "track": {{"preset": "none", "rail_E_Pa": 1, "rail_I_m4": 1, "rail_mass_per_length_kg_per_m": 1,
-                     "rail_damping_ratio": 0, "rail_elements_per_sleeper": 2, "sleeper_spacing_m": 0.6,
-                     "pad_stiffness_N_per_m": 1, "pad_damping_Ns_per_m": 0, "sleeper_mass_kg": 1, "ballast_mass_kg": 1,
-                     "ballast_stiffness_N_per_m": 1, "ballast_damping_Ns_per_m": 0, "subballast_stiffness_N_per_m": 1,
-                     "subballast_damping_Ns_per_m": 0, "under_sleeper_pad_stiffness_N_per_m": 1,
-                     "under_sleeper_pad_damping_Ns_per_m": 0, "extension_m": 5}},
-          "decks": [{{"length_m": 30, "E_Pa": 3.45e10, "I_m4": 1.22126, "mass_per_length_kg_per_m": 11634,
-                     "damping_ratio": 0.02, "elements_per_sleeper": 2,
-                     "supports": [{{"x_m": 0, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}},
-                                  {{"x_m": 30, "vertical_stiffness_N_per_m": null, "rotational_stiffness_Nm_per_rad": 0}}]}}],
-          "solver": {{"dt_s": 0.001, "contact": "{contact}", "wheel_radius_m": 0.42,
-                      "contact_stiffness_N_per_m": 2e9, "approach_m": 3, "departure_m": 3, "free_vibration_s": 0}},
-          "output": {{"sections_m": [15.0]}}
-        }}"#);
-        Model::build(ModelSpec::from_json(&json).unwrap()).unwrap()
+        Model::build(crate::testing::bare_deck_spec(vehicle, contact, 0.02, 0.0)).unwrap()
     }
     const SPRUNG: &str = r#"{"type": "sprung_mass", "mass_kg": 5750, "stiffness_N_per_m": 1.595e6, "damping_Ns_per_m": 1e4, "wheel_mass_kg": 700, "length_m": 0}"#;
     const FORCE: &str = r#"{"type": "moving_force", "axle_loads_N": [1e5], "axle_offsets_m": [0.0], "length_m": 0.0}"#;

@@ -189,6 +189,16 @@ def test_results_do_not_depend_on_the_vector_instructions():
     assert len(set(out.values())) == 1, out
 
 
+def test_an_unknown_simd_name_is_refused_at_import():
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, TTBI_SIMD="avx-512")
+    p = subprocess.run([sys.executable, "-c", "import ttbi"], env=env, capture_output=True, text=True)
+    assert p.returncode != 0
+    assert 'TTBI_SIMD = "avx-512"' in p.stderr and '"baseline", "avx2", "avx512"' in p.stderr, p.stderr
+
+
 def test_members_of_one_speed_equal_the_runs_alone():
     """Members at one speed and train share every correction column (the all-members kernel of
     rust/correction.rs, k-wide): three seeds, a lane of four left empty."""
