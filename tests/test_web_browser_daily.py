@@ -129,8 +129,24 @@ def test_1_a_restart_keeps_and_serves_every_finished_job(browser, tmp_path):
     done = [_job(first, "screen", SCREEN_FAST), _job(first, "run", {"speed_kmh": 150.0})]
     files = {s["id"]: s["files"] for s in done}
     assert first.stop()[0] == 0
+    # The run job as a release before the verdicts' words wrote it: its checks without them.
+    summary_path = os.path.join(store, done[1]["id"], "out", "summary.json")
+    with open(summary_path, encoding="utf-8") as fh:
+        written = json.load(fh)
+    words = {k: c["verdict_words"] for k, c in written["checks"].items()}
+    assert words and all(w != "—" for w in words.values())
+    old = {**written, "checks": {k: {n: v for n, v in c.items() if n not in ("verdict", "verdict_words")}
+                                 for k, c in written["checks"].items()}}
+    with open(summary_path, "w", encoding="utf-8") as fh:
+        json.dump(old, fh)
+    old_bytes = open(summary_path, "rb").read()
     second = Server("--jobs-dir", store)
     try:
+        # The page reads the old file with the words a new job writes; the file is served as filed.
+        st, view = second.request("GET", f"/api/jobs/{done[1]['id']}/files/summary.json?inline=1")
+        assert st == 200 and {k: c["verdict_words"] for k, c in view["checks"].items()} == words
+        st, raw = second.request("GET", f"/api/jobs/{done[1]['id']}/files/summary.json")
+        assert st == 200 and raw == old and open(summary_path, "rb").read() == old_bytes
         st, listed = second.request("GET", "/api/jobs")
         assert {j["id"]: j["status"] for j in listed["jobs"]} == {s["id"]: "done" for s in done}
         for jid, names in files.items():
@@ -142,6 +158,8 @@ def test_1_a_restart_keeps_and_serves_every_finished_job(browser, tmp_path):
         p.pg.click(f"#jobs a[data-show='{done[1]['id']}']")
         expect(p.pg.locator("#downloads a[download='summary.json']")).to_be_visible()
         expect(p.pg.locator("#history-plot svg")).to_be_visible()
+        for w in set(words.values()):  # the old job's table in words, not "—"
+            expect(p.pg.locator("#checks-table tbody")).to_contain_text(w)
         p.close()
     finally:
         second.stop()

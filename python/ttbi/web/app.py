@@ -24,7 +24,7 @@ from starlette.responses import FileResponse, JSONResponse, PlainTextResponse, R
 from starlette.routing import Route
 
 import ttbi
-from ttbi.web import api
+from ttbi.web import api, engine
 from ttbi.web.jobs import Jobs, NoSpace
 from ttbi.web.schema import FieldErrors, case_from_request, form_schema, preset_lists
 
@@ -286,6 +286,9 @@ def create_app(jobs: Jobs, token: Optional[str] = None, allowed_hosts=None) -> S
         if path is None:
             return _fail(404, f"job {job.id} has no file {name!r}; it has: {', '.join(job.files()) or 'none yet'}", "name")
         inline = request.query_params.get("inline") == "1"
+        view = engine.page_view(name, path) if inline else None  # a kept old job: its verdicts' words
+        if view is not None:
+            return JSONResponse(view, headers={"Cache-Control": "no-store"})
         return FileResponse(path, filename=None if inline else name,
                             content_disposition_type="inline" if inline else "attachment")
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Dict
+import json
+from typing import Dict, Optional
 
 import ttbi
 
@@ -143,6 +144,30 @@ def with_verdicts(checks: dict) -> dict:
     assessment's words (``assessment.verdicts.VERDICT_WORDS``, their one owner)."""
     from ttbi.assessment.verdicts import with_verdicts as words
     return words(checks)
+
+
+# The result files whose checks the page shows with their verdicts' words.
+CHECKED_FILES = ("report.json", "summary.json")
+
+
+def page_view(name: str, path: str) -> Optional[dict]:
+    """A job's result file as the page reads it, or None to serve the file as it is. A file
+    written before the verdicts' words existed (a job kept across an upgrade) has checks without
+    ``verdict_words``; the page gets them filled from the check's own value, limit and
+    requirement by their one owner (``with_verdicts``), so its table shows the words instead of
+    "—". The file on disk (what was filed, with its digest) is never changed."""
+    if name not in CHECKED_FILES:
+        return None
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except (OSError, ValueError):
+        return None  # served as it is: the page says what it cannot read
+    checks = data.get("checks") if isinstance(data, dict) else None
+    if not isinstance(checks, dict) or all(isinstance(c, dict) and "verdict_words" in c for c in checks.values()):
+        return None
+    old = {k: c for k, c in checks.items() if isinstance(c, dict) and "verdict_words" not in c}
+    return {**data, "checks": {**checks, **with_verdicts(old)}}
 
 
 def renamed_options() -> dict:
