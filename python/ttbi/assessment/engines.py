@@ -27,6 +27,7 @@ screening's mode 1 alone; the track passes 2.5 % of mode 3's excitation (λ = 1.
 """
 from __future__ import annotations
 
+import functools
 import html
 from typing import Optional
 
@@ -93,6 +94,22 @@ def spreading_transfer(case, x0_m: float, wavelength_m: float) -> Optional[dict]
     |Σ f_i e^{2πi (x_i − x0)/λ}| / |Σ f_i| (1 for a point force on the deck, as the screening has
     it), the width (m) over which the middle 90 % of the load arrives, and the share of the axle
     the deck carries (the rest goes along the rails to the embankment)."""
+    loads = _track_loads_on_deck(case, float(x0_m))
+    if loads is None:
+        return None
+    q, xs, total = loads
+    transfer = abs(np.sum(q * np.exp(2j * np.pi * (xs - x0_m) / wavelength_m))) / abs(total)
+    o = np.argsort(xs)
+    c = np.cumsum(q[o]) / total
+    width = float(np.interp(0.95, c, xs[o]) - np.interp(0.05, c, xs[o]))
+    return dict(transfer=float(transfer), width_m=width, share_on_deck=float(-total))
+
+
+@functools.lru_cache(maxsize=4)  # (the report asks it of one case and axle at several wavelengths)
+def _track_loads_on_deck(case, x0_m: float):
+    """``spreading_transfer``'s static solution: (the nodal loads f (N) the deck's own stiffness
+    gives its deflection under a unit downward force on the rail above ``x0_m``, their x (m),
+    their sum), or None (no rail, deck DOFs not found, no load on the deck)."""
     from scipy.sparse.linalg import spsolve
 
     from ttbi.fe.modes import model_of, system_matrices
@@ -116,11 +133,9 @@ def spreading_transfer(case, x0_m: float, wavelength_m: float) -> Optional[dict]
     total = q.sum()
     if total == 0:
         return None
-    transfer = abs(np.sum(q * np.exp(2j * np.pi * (xs - x0_m) / wavelength_m))) / abs(total)
-    o = np.argsort(xs)
-    c = np.cumsum(q[o]) / total
-    width = float(np.interp(0.95, c, xs[o]) - np.interp(0.05, c, xs[o]))
-    return dict(transfer=float(transfer), width_m=width, share_on_deck=float(-total))
+    q.setflags(write=False)
+    xs.setflags(write=False)
+    return q, xs, total
 
 
 def sections_part(a, case, g) -> Optional[dict]:

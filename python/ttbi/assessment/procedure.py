@@ -27,6 +27,7 @@ What it does (docs/checks.md has every clause and what is not covered):
 """
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 from typing import TYPE_CHECKING, Any, Callable, List, Optional
 
@@ -370,25 +371,24 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     step_verdict(checks, rows)
     ga = checks["deck_acceleration"]
     fe_rows: List[dict] = []  # the governing passage again on the FE model: its failure is a failed run too
-    if use_screen and ga.get("train") is not None:
-        fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
-
-    # Tier 2 and the checks only it gives; the design moment; LM71 × Φ (static).
-    irows, comparison, it_case = _interaction_tier(case, models, rows, all_bounds, freqs, design, out, executor, workers,
-                                                   progress) if interaction else ([], [], None)
+    # The static checks and the envelopes read the screening's rows, never an FE passage: a second
+    # thread computes them while this one runs the FE passages (the core steps them with the GIL
+    # released); their results are added to the checks below in the order they always were.
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics") as pool:
+        later = pool.submit(_static_part, case, rows, models, freqs, o, n0, Lphi, design, vmax, vmin)
+        if use_screen and ga.get("train") is not None:
+            fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
+        # Tier 2 and the checks only it gives.
+        irows, comparison, it_case = _interaction_tier(case, models, rows, all_bounds, freqs, design, out, executor,
+                                                       workers, progress) if interaction else ([], [], None)
+        enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
     if it_case is None:
         it_case = case.replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
     step_limits(irows, case, V)
     checks.update(_tier2_checks(irows))
     comfort_coverage(checks, models, V, interaction)  # the car body answers comfort only at the line speed
-    statics = DeckStatics(case)  # the deck's influence lines, each asked of the core once for the static checks
-    checks["design_enhancement"] = design_enhancement(rows, case, n0, Lphi[0], _simple(b), models, statics=statics)
-    lm71_c, lm71_d = lm71_checks(case, V, statics)
+    checks["design_enhancement"] = enhancement
     checks.update(lm71_c)
-    # Shear and moment envelopes (LM71 × α × Φ, the passages by eq. (6.15)); EN 15528 categories.
-    envelopes, categories = assessment_envelopes(
-        case, rows, models, [f[0] for f in freqs["nominal"]], o.line_categories, V,
-        lambda v: flowchart_of(case, v, edition)["dynamic_analysis_required"], statics=statics)
     mark_failed(checks, [*TIER1_CHECKS, "design_enhancement"], failed_rows(rows))
     mark_failed(checks, TIER2_ONLY, failed_rows(irows))
     # The governing deck-acceleration passage again on the FE model: if it failed, the check it
@@ -398,8 +398,6 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     mark_required(checks, fc)
     for ck, c in checks.items():  # unit, direction and clause of the check catalogue
         stamp(ck, c)
-    annex_e = annex_e_estimate(models, b.spans_m[0], n0, design["zeta_percent"], vmax, vmin) if _simple(b) else \
-        dict(critical_train=None, note="Annex E applies to simply supported spans only")
     inputs = dict(line_speed_kmh=V, max_speed_kmh=vmax, min_speed_kmh=vmin, step_kmh=speed_step_kmh,
                   refine_kmh=refine_kmh, refine_step_kmh=refine_step_kmh, edition=edition, bounds=list(bounds),
                   load_models={k: load_model_facts(m) for k, m in models.items()},
@@ -428,6 +426,22 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
         from ttbi.assessment.report import write_report
         a.files = write_report(a, case, out, figures=o.figures, spreadsheet=o.xlsx)
     return a
+
+
+def _static_part(case, rows, models, freqs, o: AssessOptions, n0: float, Lphi, design, vmax: float, vmin: float) -> tuple:
+    """What the assessment computes from the screening's (tier 1) rows and the deck alone:
+    (the §6.4.6.5(3) design moment, LM71 × Φ's (checks, details), the shear and moment envelopes
+    (LM71 × α × Φ, the passages by eq. (6.15)) with the EN 15528 categories, the Annex E
+    estimate). The deck's influence lines are asked of the core once for all of them."""
+    b, V = case.bridge, float(o.line_speed_kmh)
+    statics = DeckStatics(case)
+    enhancement = design_enhancement(rows, case, n0, Lphi[0], _simple(b), models, statics=statics)
+    lm71 = lm71_checks(case, V, statics)
+    env = assessment_envelopes(case, rows, models, [f[0] for f in freqs["nominal"]], o.line_categories, V,
+                               lambda v: flowchart_of(case, v, o.edition)["dynamic_analysis_required"], statics=statics)
+    annex_e = annex_e_estimate(models, b.spans_m[0], n0, design["zeta_percent"], vmax, vmin) if _simple(b) else \
+        dict(critical_train=None, note="Annex E applies to simply supported spans only")
+    return enhancement, lm71, env, annex_e
 
 
 def _fe_cross_check_note(fe: dict) -> Optional[str]:

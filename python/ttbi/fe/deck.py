@@ -15,6 +15,7 @@ nominal; ``ttbi.assessment.inputs.mass_bounds`` gives the factors)."""
 from __future__ import annotations
 
 import json
+import threading
 from collections import OrderedDict
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -27,6 +28,7 @@ from ttbi.schema.case import Case
 
 _CACHE: "OrderedDict[str, Deck]" = OrderedDict()
 _CACHE_SIZE = 16
+_CACHE_LOCK = threading.Lock()  # (the assessment asks decks from two threads: ttbi.assessment.procedure)
 
 
 class Line:
@@ -158,12 +160,15 @@ def deck(case: Optional[Case] = None) -> Deck:
     damping = ("damping_ratio", "damping_fit", "rayleigh_frequencies_hz", "modal_damping_cutoff_hz")
     decks = [{k: v for k, v in d.items() if k not in damping} for d in spec["decks"]]
     key = json.dumps(dict(track=spec["track"], decks=decks, sections=spec["output"]["sections_m"]), sort_keys=True)
-    d = _CACHE.get(key)
-    if d is None:
-        d = Deck(_core_call(case, _core.Deck, json.dumps(spec)))
-        _CACHE[key] = d
+    with _CACHE_LOCK:
+        d = _CACHE.get(key)
+        if d is not None:
+            _CACHE.move_to_end(key)
+            return d
+    d = Deck(_core_call(case, _core.Deck, json.dumps(spec)))  # (outside the lock: the core releases the GIL)
+    with _CACHE_LOCK:
+        d = _CACHE.setdefault(key, d)  # (another thread's deck of the same key if it came first)
+        _CACHE.move_to_end(key)
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
-    else:
-        _CACHE.move_to_end(key)
     return d
