@@ -375,7 +375,7 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     # thread computes them while this one runs the FE passages (the core steps them with the GIL
     # released); their results are added to the checks below in the order they always were.
     with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics") as pool:
-        later = pool.submit(_static_part, case, rows, models, freqs, o, n0, Lphi, design, vmax, vmin)
+        later = pool.submit(_static_part, case, rows, models, freqs, o, V, n0, Lphi, design, (vmin, vmax))
         if use_screen and ga.get("train") is not None:
             fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
         # Tier 2 and the checks only it gives.
@@ -428,12 +428,12 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     return a
 
 
-def _static_part(case, rows, models, freqs, o: AssessOptions, n0: float, Lphi, design, vmax: float, vmin: float) -> tuple:
+def _static_part(case, rows, models, freqs, o: AssessOptions, V: float, n0: float, Lphi, design, speed_range_kmh) -> tuple:
     """What the assessment computes from the screening's (tier 1) rows and the deck alone:
     (the §6.4.6.5(3) design moment, LM71 × Φ's (checks, details), the shear and moment envelopes
     (LM71 × α × Φ, the passages by eq. (6.15)) with the EN 15528 categories, the Annex E
     estimate). The deck's influence lines are asked of the core once for all of them."""
-    b, V = case.bridge, float(o.line_speed_kmh)
+    b, (vmin, vmax) = case.bridge, speed_range_kmh
     statics = DeckStatics(case)
     enhancement = design_enhancement(rows, case, n0, Lphi[0], _simple(b), models, statics=statics)
     lm71 = lm71_checks(case, V, statics)
