@@ -53,7 +53,7 @@ from ttbi.assessment.inputs import (  # noqa: F401
 )
 from ttbi.assessment.lm71 import STEP_NOT_DEFINED, DeckStatics, comfort_by_interaction, lm71_checks
 from ttbi.assessment.options import ENGINES, AssessOptions  # noqa: F401  (ttbi.AssessOptions)
-from ttbi.assessment.result import Assessment  # noqa: F401  (ttbi.Assessment)
+from ttbi.assessment.result import Assessment, prepared_runs  # noqa: F401  (ttbi.Assessment)
 from ttbi.assessment.tiers import (  # noqa: F401
     TIER2_ONLY,
     _keep_names,
@@ -376,12 +376,14 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     # released); their results are added to the checks below in the order they always were.
     with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics") as pool:
         later = pool.submit(_static_part, case, rows, models, freqs, o, V, n0, Lphi, design, (vmin, vmax))
+        table = pool.submit(prepared_runs, rows)  # (then the runs' table, records, JSON and CSV for the report)
         if use_screen and ga.get("train") is not None:
             fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
         # Tier 2 and the checks only it gives.
         irows, comparison, it_case = _interaction_tier(case, models, rows, all_bounds, freqs, design, out, executor,
                                                        workers, progress) if interaction else ([], [], None)
         enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
+        prepared = table.result()
     if it_case is None:
         it_case = case.replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
     step_limits(irows, case, V)
@@ -420,11 +422,11 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
                    bounds={k: all_bounds[k] for k in all_bounds}, checks=checks, comparison=comparison, annex_e=annex_e,
                    lm71=lm71_d, not_covered=not_covered, identity=identity, envelopes=envelopes,
                    line_categories=categories or {},
-                   runs=pd.DataFrame(rows), interaction=pd.DataFrame(irows),
+                   runs=prepared[0], interaction=pd.DataFrame(irows),
                    failed_runs=failed_rows(rows) + failed_rows(fe_rows) + failed_rows(irows))
     if out is not None:
         from ttbi.assessment.report import write_report
-        a.files = write_report(a, case, out, figures=o.figures, spreadsheet=o.xlsx)
+        a.files = write_report(a, case, out, figures=o.figures, spreadsheet=o.xlsx, runs=prepared)
     return a
 
 

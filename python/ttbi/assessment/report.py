@@ -21,8 +21,8 @@ from ttbi.assessment import report_sections as sec
 from ttbi.assessment.display import num
 from ttbi.assessment.report_envelopes import envelopes_html, line_categories_html
 from ttbi.assessment.report_figures import envelope_figures, history_figure, modes_figure  # noqa: F401
-from ttbi.files.atomic import atomic_write_bytes, atomic_write_json, write_result_dir
-from ttbi.files.report_page import CASE_SCRIPT_ID, case_script, digest_script  # noqa: F401
+from ttbi.files.atomic import atomic_write_bytes, write_result_dir
+from ttbi.files.report_page import CASE_SCRIPT_ID, case_script, digest_script, report_json  # noqa: F401
 
 # Print: A4, every text at 7 pt or more, tables within the page (their right border kept), a line
 # breaks between words only (never inside a check's name), page "n of N" at the foot.
@@ -205,12 +205,14 @@ def html_report(a, figures: List[tuple], engines: str = "", axles=None, numbers:
 # before the assessment runs; openpyxl needed).
 
 
-def write_report(a, case, out, figures: bool = True, spreadsheet: bool = False) -> List[str]:
+def write_report(a, case, out, figures: bool = True, spreadsheet: bool = False, runs=None) -> List[str]:
     """Write report.json, the CSV tables and report.html into ``out`` as one set
     (``ttbi.files.atomic.write_result_dir``: made in a temporary folder, then moved into place, with
     ``manifest.json`` last; if anything fails, ``out`` keeps the previous report whole). report.json
     is moved last of the report files: its presence means the set is complete; ``spreadsheet``:
-    report.xlsx too (``ttbi.assessment.xlsx``). Returns the paths."""
+    report.xlsx too (``ttbi.assessment.xlsx``). ``runs``: ``result.prepared_runs`` of the rows
+    ``a.runs`` was made of, when the caller made it (the same bytes, made beforehand). Returns the
+    paths."""
     import pandas as pd
 
     from ttbi.assessment.display import check_unit
@@ -222,7 +224,8 @@ def write_report(a, case, out, figures: bool = True, spreadsheet: bool = False) 
     if a.identity.get("case_file"):
         a.identity["case_file_abs"] = os.path.abspath(a.identity["case_file"])
     engines = engines_html(a, case)  # (adds its numbers to the check: before report.json and its digest)
-    d = a.to_dict()
+    ready = runs is not None and runs[0] is a.runs  # (the prepared records and CSV are a.runs')
+    d = a._dict(runs[1] if ready else None)
     figs = []
     if figures:
         figs.append(modes_figure(case, a))
@@ -236,7 +239,8 @@ def write_report(a, case, out, figures: bool = True, spreadsheet: bool = False) 
         names = []
         for name, df in (("runs.csv", a.runs), ("interaction.csv", a.interaction)):
             if df is not None:
-                atomic_write_bytes(os.path.join(tmp, name), df.to_csv(index=False).encode("utf-8"))
+                text = runs[2] if ready and name == "runs.csv" else df.to_csv(index=False).encode("utf-8")
+                atomic_write_bytes(os.path.join(tmp, name), text)
                 names.append(name)
         checks = pd.DataFrame([dict(check=k, unit=check_unit(k), **{x: y for x, y in v.items() if x != "unit"})
                                for k, v in d["checks"].items()])
@@ -246,7 +250,7 @@ def write_report(a, case, out, figures: bool = True, spreadsheet: bool = False) 
             from ttbi.assessment.xlsx import workbook_bytes
             atomic_write_bytes(os.path.join(tmp, "report.xlsx"), workbook_bytes(a, case))
             names.append("report.xlsx")
-        atomic_write_json(os.path.join(tmp, "report.json"), d)
+        atomic_write_bytes(os.path.join(tmp, "report.json"), (report_json(d) + "\n").encode("utf-8"))  # (atomic_write_json's bytes)
         return [*names, "checks.csv", "report.html", "report.json"]
 
     return write_result_dir(out, write)

@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from ttbi.assessment import verdicts
+from ttbi.files.report_page import Encoded, encoded
 
 
 @dataclass
@@ -111,18 +112,23 @@ class Assessment:
     def to_dict(self) -> dict:
         """Every number (report.json), with ``digest`` = {"case_sha256", "results_sha256"} of the
         embedded case and of the rest (``ttbi.files.report_page``: what is hashed)."""
-        d = self._numbers()
+        return self._dict()
+
+    def _dict(self, runs: Optional[list] = None) -> dict:
+        """``to_dict``; ``runs``: the records of ``self.runs`` when made beforehand (``prepared_runs``)."""
+        d = self._numbers(runs)
         d["digest"] = digest(d)
         return d
 
-    def _numbers(self) -> dict:
+    def _numbers(self, runs: Optional[list] = None) -> dict:
         return _plain(dict(flowchart=self.flowchart, inputs=self.inputs, frequencies=self.frequencies,
                            damping=self.damping, bounds=self.bounds, checks=verdicts.with_verdicts(self.checks), comparison=self.comparison,
                            annex_e=self.annex_e, not_covered=self.not_covered, passed=self.passed,
                            failing=self.failing, exceeding=self.exceeding,
                            incomplete=self.incomplete, failed_runs=self.failed_runs, identity=self.identity,
                            discretization=self.discretization, lm71=self.lm71, envelopes=self.envelopes,
-                           line_categories=self.line_categories, runs=_records(self.runs), interaction_runs=_records(self.interaction)))
+                           line_categories=self.line_categories, runs=_records(self.runs) if runs is None else runs,
+                           interaction_runs=_records(self.interaction)))
 
 
 def digest(d: dict) -> dict:
@@ -134,6 +140,15 @@ def digest(d: dict) -> dict:
 
 class _Plain(list):
     """Records already plain (``_records``): ``_plain`` passes them through."""
+
+
+def prepared_runs(rows: List[dict]) -> tuple:
+    """The moving-force table of ``rows`` made once, ahead of the report (the assessment makes it
+    while the FE passages step): (``Assessment.runs``, the DataFrame; its records as
+    ``report_page.Encoded``, their report.json and digest texts made; runs.csv's bytes)."""
+    import pandas as pd
+    df = pd.DataFrame(rows)
+    return df, encoded(_records(df)), df.to_csv(index=False).encode("utf-8")
 
 
 def _records(df) -> list:
@@ -157,7 +172,7 @@ def _records(df) -> list:
 
 
 def _plain(v):
-    if isinstance(v, _Plain):
+    if isinstance(v, (_Plain, Encoded)):
         return v
     if isinstance(v, dict):
         return {str(k): _plain(x) for k, x in v.items()}

@@ -55,10 +55,65 @@ def _strip(v):
     return v
 
 
+def _canonical_text(obj) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
 def canonical_results(report: dict) -> bytes:
-    """The bytes ``results_sha256`` hashes (see the module docstring)."""
-    body = _strip({k: v for k, v in report.items() if k not in NOT_RESULTS})
-    return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode("utf-8")
+    """The bytes ``results_sha256`` hashes (see the module docstring). A top-level value that is
+    ``Encoded`` gives its own canonical text (the same bytes)."""
+    kept = {k: v for k, v in report.items() if k not in NOT_RESULTS and k not in VOLATILE}
+    body = {k: v if isinstance(v, Encoded) and v.canonical is not None else _strip(v) for k, v in kept.items()}
+    return _spliced(body, _canonical_text, lambda e: e.canonical, lambda: _canonical_text(_strip(kept))).encode("utf-8")
+
+
+def report_json(report: dict) -> str:
+    """report.json's text, ``json.dumps(report, indent=2)``; a top-level value that is
+    ``Encoded`` gives its own text (the same characters)."""
+    return _spliced(report, lambda o: json.dumps(o, indent=2), lambda e: e.indented, lambda: json.dumps(report, indent=2))
+
+
+class Encoded(list):
+    """Records (a list) with their JSON made once, beforehand (``encoded``: the assessment makes
+    its runs' while the FE passages step): ``indented``, the text ``json.dumps(…, indent=2)``
+    gives the list as the value of a top-level key, and ``canonical``, the text the digest hashes
+    (``_strip``ped, with ``canonical_results``' options); None where not made. ``report_json``
+    and ``canonical_results`` put them in the place of the list: the same bytes as encoding the
+    whole (a list subclass: any other writer sees the list)."""
+    indented: Optional[str] = None
+    canonical: Optional[str] = None
+
+
+def encoded(records: list) -> Encoded:
+    """``records`` as ``Encoded``, both its texts made (its canonical text None where it holds a
+    non-finite number: ``canonical_results`` then encodes the whole and raises as it would)."""
+    e = Encoded(records)
+    e.indented = json.dumps(e, indent=2).replace("\n", "\n  ")  # (a JSON string holds no raw newline)
+    try:
+        e.canonical = _canonical_text(_strip(list(e)))
+    except ValueError:
+        e.canonical = None
+    return e
+
+
+def _spliced(obj: dict, dump, text_of, whole) -> str:
+    """``dump(obj)`` with each top-level ``Encoded`` value's ``text_of`` in its place: the value
+    is dumped as a marker string, which is then replaced by the text; ``whole()`` (the dump
+    without any of this) where a marker is not found exactly once or is in a text."""
+    marks, shallow = {}, dict(obj)
+    for k, v in obj.items():
+        text = text_of(v) if isinstance(v, Encoded) else None
+        if text is not None:
+            shallow[k] = f"\ue000ttbi-encoded:{k}\ue000"
+            marks[dump(shallow[k])] = text
+    if not marks:
+        return dump(obj)
+    out = dump(shallow)
+    if any(out.count(m) != 1 or any(m in t for t in marks.values()) for m in marks):
+        return whole()  # (a marker among the values themselves: never in practice)
+    for m, text in marks.items():
+        out = out.replace(m, text)
+    return out
 
 
 def results_sha256(report: dict) -> str:
