@@ -374,7 +374,8 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     # The static checks and the envelopes read the screening's rows, never an FE passage: a second
     # thread computes them while this one runs the FE passages (the core steps them with the GIL
     # released); their results are added to the checks below in the order they always were.
-    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics") as pool:
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics")
+    try:  # (on Ctrl-C or an error: the table's work cancelled, the statics' finished, then raised)
         later = pool.submit(_static_part, case, rows, models, freqs, o, V, n0, Lphi, design, (vmin, vmax))
         table = pool.submit(prepared_runs, rows)  # (then the runs' table, records, JSON and CSV for the report)
         if use_screen and ga.get("train") is not None:
@@ -384,6 +385,8 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
                                                        workers, progress) if interaction else ([], [], None)
         enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
         prepared = table.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
     if it_case is None:
         it_case = case.replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
     step_limits(irows, case, V)

@@ -296,11 +296,6 @@ def with_check_sections(case: Case) -> Case:
     return case.replace(output=dataclasses.replace(case.output, probe_sections_m=tuple(sorted(xs))))
 
 
-def _span_of(case, x: float) -> int:
-    """The span of the section at x (``ttbi.deck(case).span_at``)."""
-    return deck(case).span_at(x)
-
-
 def nyquist_note(dt_s: float, cutoff_hz: float) -> Optional[str]:
     """The one Nyquist guard of the recorded deck acceleration: why a record sampled every
     ``dt_s`` cannot hold the content up to ``cutoff_hz`` (the cut-off at or above its Nyquist
@@ -325,11 +320,12 @@ def filtered_deck_acceleration(case: "Case", histories: Sequence[Tuple[float, An
     dt = case.solver.dt_s * case.solver.record_every
     out: Dict[str, Any] = dict(value=None, cutoff_hz=None, pass_band_hz=None, section_m=None, note=None)
     best = None
+    d = deck(case)  # (asked once: the spans of every section)
     for x, a in histories:
         if a is None or not hasattr(a, "__len__"):
             out["note"] = f"no acceleration history at x = {x:g} m"
             continue
-        fr = freqs[_span_of(case, x)]
+        fr = freqs[d.span_at(x)]
         fc = span_cutoff_hz(fr, cutoff_min_hz)
         why = nyquist_note(dt, fc)
         if why is not None:

@@ -51,11 +51,13 @@ def _write_run(out: str, record: dict, hist: Dict[str, np.ndarray]) -> None:
     js, npz = _run_paths(out, record["run_id"])
     if hist:
         buf = _io.BytesIO()
+        # Stored uncompressed: a run's float64 histories compress by about 7 % (the seed's FE
+        # cross-check at 87.6 km/h: 3.73 MB, 3.46 MB zipped) at 0.18 s, 2 ms unzipped.
         # Ctrl-C / SIGTERM acted on after the archive is built: raised inside numpy's zip writer,
         # its close fails ("Close the writing handle before closing the zip") and that error
         # replaces the signal's exit (seen: exit 70 instead of 143 in the signal test).
         with signals_held():
-            np.savez_compressed(buf, **hist)  # type: ignore[arg-type]
+            np.savez(buf, **hist)  # type: ignore[arg-type]
         atomic_write_bytes(npz, buf.getvalue())
     record = dict(record, kept=sorted(k for k in hist if k != "t"))
     atomic_write_json(js, record)
