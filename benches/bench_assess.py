@@ -1,11 +1,19 @@
 """Assessment benchmark (issues 26, 37): the whole ``ttbi.assess`` of the seed case (no figures,
 no interaction tier, its output folder written, as ``ttbi assess --out DIR`` runs) against the
 core time of its own screening passages, IN THE SAME PROCESS, at the seed's line speed of
-80 km/h and at 250 km/h (target: within 2x at both). The core calls ``ttbi._core.screen`` the assessment makes are recorded (their
-arguments) and timed inside the assessment; after it, the same calls are replayed alone (the
-core screening of the same passages, nothing else). Prints both, the ratio, the CPU model and
-the load average. The assessment's overhead is everything else: the flowchart and frequencies,
-the speed grids, the rows, the FE re-run of the governing passage, the LM71 influence lines.
+80 km/h and at 250 km/h (target: within 2x at both, in wall time). The core calls
+``ttbi._core.screen`` the assessment makes are recorded (their arguments) and timed inside the
+assessment; after it, the same calls are replayed alone (the core screening of the same
+passages, nothing else). Prints both, the ratio, the CPU model and the load average. The
+assessment's overhead is everything else: the flowchart and frequencies, the speed grids, the
+rows, the FE re-run of the governing passage, the LM71 influence lines, the report files.
+
+The target is the wall ratio (what the user waits for): the assessment computes the static
+checks, the envelopes and the report's runs table in a second thread while the core steps the FE
+cross-check passage (the core releases the GIL), so on an idle machine its CPU ratio (printed
+below it) is above its wall ratio. The FE passage's own core time (``_core.run``) is printed
+too: it is work the screening does not do, so 1 + its share of the core screening is the least
+ratio any Python could reach.
 
     python benches/bench_assess.py                        # V = 80 and 250 km/h, best of 3 turns
     python benches/bench_assess.py --line-speed-kmh=300 --repeats=5
@@ -34,10 +42,11 @@ warnings.simplefilter("ignore", ttbi.ResolutionWarning)
 
 
 class Recorder:
-    """Wraps ``_core.screen``: keeps every call's arguments and the time spent in it."""
+    """Wraps ``_core.<name>`` (``screen``, ``run``): keeps every call's arguments and the time
+    spent in it."""
 
-    def __init__(self):
-        self.calls, self.seconds, self._screen = [], 0.0, _core.screen
+    def __init__(self, name="screen"):
+        self.calls, self.seconds, self._screen = [], 0.0, getattr(_core, name)
 
     def __call__(self, *args, **kwargs):
         self.calls.append((args, kwargs))
@@ -49,8 +58,8 @@ class Recorder:
 
 
 def one_turn(line_speed_kmh):
-    rec = Recorder()
-    _core.screen = rec
+    rec, fe = Recorder(), Recorder("run")
+    _core.screen, _core.run = rec, fe
     try:
         t, c = time.perf_counter(), time.process_time()
         counts = getattr(_core, "build_counts", lambda: {"model": 0, "deck": 0})  # (absent before issue 37)
@@ -60,12 +69,12 @@ def one_turn(line_speed_kmh):
             whole, whole_cpu = time.perf_counter() - t, time.process_time() - c
         builds = {k: v - builds[k] for k, v in counts().items()}
     finally:
-        _core.screen = rec._screen
+        _core.screen, _core.run = rec._screen, fe._screen
     t, c = time.perf_counter(), time.process_time()
     for args, kwargs in rec.calls:  # the same passages, the core alone
         _core.screen(*args, **kwargs)
     replay, replay_cpu = time.perf_counter() - t, time.process_time() - c
-    return whole, rec.seconds, replay, len(a.runs), len(rec.calls), builds, whole_cpu, replay_cpu
+    return whole, rec.seconds, replay, len(a.runs), len(rec.calls), builds, whole_cpu, replay_cpu, fe.seconds
 
 
 def main(speeds_kmh, repeats):
@@ -73,7 +82,8 @@ def main(speeds_kmh, repeats):
     ncpu = os.cpu_count()
     print(f"CPU: {model}; {ncpu} cores; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} "
           "(a loaded machine slows both sides; the ratio is what counts)")
-    ttbi.assess(ttbi.Case(), 100.0, figures=False, interaction=False, universal=["HSLM-A1"])  # warm-up: imports
+    with tempfile.TemporaryDirectory() as out:  # warm-up: imports (the writers' too: pyarrow)
+        ttbi.assess(ttbi.Case(), 100.0, figures=False, interaction=False, universal=["HSLM-A1"], out=out)
     for v in speeds_kmh:
         report(v, repeats)
 
@@ -89,7 +99,10 @@ def report(line_speed_kmh, repeats):
     print(f"  ttbi.assess (no figures, no interaction, output folder written): {whole:.2f} s  (of which in "
           f"_core.screen: {inside:.2f} s); core builds: {builds['model']} models, {builds['deck']} decks")
     print(f"  core screening of the same passages alone: {replay:.2f} s")
-    print(f"  ratio whole / core screening: {whole / replay:.2f}x  (target <= 2x)")
+    fe = min(t[8] for t in turns)
+    print(f"  the FE cross-check passage inside it (_core.run): {fe:.2f} s = {fe / replay:.2f}x the core screening "
+          f"(the floor of the ratio is 1 + this)")
+    print(f"  ratio whole / core screening (wall): {whole / replay:.2f}x  (target <= 2x)")
     print("  per turn (whole, in core, core alone): " + "; ".join(f"{a:.2f} {b:.2f} {c:.2f}" for a, b, c, *_ in turns))
     wc, rc = min(t[6] for t in turns), min(t[7] for t in turns)
     print(f"  CPU time (every thread): whole {wc:.2f} s, core screening alone {rc:.2f} s: ratio {wc / rc:.2f}x; per turn "
