@@ -20,15 +20,17 @@ _keys = st.one_of(st.sampled_from(["speed_kmh", "store", "wall_time_s", "note", 
 _records = st.lists(st.dictionaries(_keys, _values, max_size=6), max_size=6)
 
 
+def _strip(v):
+    if isinstance(v, dict):
+        return {k: _strip(x) for k, x in v.items() if k not in VOLATILE}
+    if isinstance(v, list):
+        return [_strip(x) for x in v]
+    return v
+
+
 def _reference_canonical(doc):
     """The digest's bytes as the module docstring defines them, written out here."""
-    def strip(v):
-        if isinstance(v, dict):
-            return {k: strip(x) for k, x in v.items() if k not in VOLATILE}
-        if isinstance(v, list):
-            return [strip(x) for x in v]
-        return v
-    body = strip({k: v for k, v in doc.items() if k not in ("identity", "digest")})
+    body = _strip({k: v for k, v in doc.items() if k not in ("identity", "digest")})
     return json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode("utf-8")
 
 
@@ -50,7 +52,7 @@ def test_encoded_records_give_the_bytes_of_the_whole(runs, other, note):
     doc = dict(plain, runs=encoded([dict(r) for r in runs]))
     assert isinstance(doc["runs"], Encoded) and doc["runs"] == plain["runs"]
     assert report_json(doc) == json.dumps(plain, indent=2)
-    if _finite(plain):
+    if _finite(_strip(plain)):  # (what the digest hashes: the volatile fields left out)
         assert canonical_results(doc) == _reference_canonical(plain)
     else:  # a non-finite number is refused by the digest, encoded beforehand or not
         for d in (doc, plain):

@@ -166,6 +166,7 @@ def screen_tier(mf_case, name: str, train, speeds, factors: Dict[str, float], fr
             h = min([SCREEN_SECTION_SPACING_M] + acceleration_spacing_m(c, fr, mf_case.checks.acceleration_cutoff_min_hz))
             d = screen(c, {name: train}, [float(v) for v in speeds], cutoff_hz=fc, steps_per_period=SCREEN_STEPS_PER_PERIOD,
                        section_spacing_m=h)
+            d.attrs = {}  # (the decks' facts, not read here: each selection below would deep-copy them)
             parts.append(d[d["span"].isin([j for j, x in enumerate(fcs) if x == fc])])
         df = pd.concat(parts, ignore_index=True)
         rows += _screen_rows(df, name, bnd, c.bridge.spans_m)

@@ -27,6 +27,7 @@ import base64
 import binascii
 import hashlib
 import json
+import math
 from typing import Optional, Tuple
 
 from ttbi.errors import CaseError
@@ -88,12 +89,64 @@ def encoded(records: list) -> Encoded:
     """``records`` as ``Encoded``, both its texts made (its canonical text None where it holds a
     non-finite number: ``canonical_results`` then encodes the whole and raises as it would)."""
     e = Encoded(records)
-    e.indented = json.dumps(e, indent=2).replace("\n", "\n  ")  # (a JSON string holds no raw newline)
+    e.indented = _indented_records(e)
     try:
         e.canonical = _canonical_text(_strip(list(e)))
     except ValueError:
         e.canonical = None
     return e
+
+
+def _scalar_text(v) -> Optional[str]:
+    """A scalar as ``json.dumps`` writes it (its encoder's tests, in its order), else None."""
+    if isinstance(v, str):
+        return json.encoder.encode_basestring_ascii(v)
+    if v is None:
+        return "null"
+    if v is True:
+        return "true"
+    if v is False:
+        return "false"
+    if isinstance(v, int):
+        return int.__repr__(v)
+    if isinstance(v, float):
+        return float.__repr__(v) if v == v and v not in (math.inf, -math.inf) else \
+            ("NaN" if v != v else "Infinity" if v > 0 else "-Infinity")
+    return None
+
+
+def _indented_records(records: list) -> str:
+    """``json.dumps(records, indent=2)`` as the value of a top-level key (every line after the
+    first 2 spaces further in), written row by row for a list of flat dicts: the same
+    characters (tests/test_report_json_encoded.py); a row or value of another shape is given to
+    ``json.dumps`` itself."""
+    if not records:
+        return "[]"
+    keys: dict = {}
+    items = []
+    frepr, enc = float.__repr__, json.encoder.encode_basestring_ascii
+    for row in records:
+        if type(row) is not dict or not row or not all(type(k) is str for k in row):
+            items.append(json.dumps(row, indent=2).replace("\n", "\n    "))  # (no raw newline in a JSON string)
+            continue
+        parts = []
+        for k, v in row.items():
+            t = type(v)  # (the common exact types first, finite floats, then _scalar_text's order)
+            if t is float and v - v == 0.0:
+                text = frepr(v)
+            elif v is None:
+                text = "null"
+            elif t is str:
+                text = enc(v)
+            else:
+                other = _scalar_text(v)
+                text = json.dumps(v, indent=2).replace("\n", "\n      ") if other is None else other
+            kt = keys.get(k)
+            if kt is None:
+                kt = keys[k] = json.encoder.encode_basestring_ascii(k) + ": "
+            parts.append(kt + text)
+        items.append("{\n      " + ",\n      ".join(parts) + "\n    }")
+    return "[\n    " + ",\n    ".join(items) + "\n  ]"
 
 
 def _spliced(obj: dict, dump, text_of, whole) -> str:
