@@ -151,6 +151,11 @@ impl EffectiveFactor {
     pub fn factor_nnz(&self) -> usize {
         self.chol.factor_nnz()
     }
+
+    /// The sparse factor when it is the whole of K̂ (no low-rank part).
+    pub(crate) fn sparse_only(&self) -> Option<&Cholesky> {
+        self.woodbury.is_none().then_some(&self.chol)
+    }
 }
 
 impl Woodbury {

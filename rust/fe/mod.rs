@@ -16,5 +16,6 @@ pub mod resolve;
 pub mod simd;
 pub mod sparse;
 pub mod statics;
+pub mod step_solve;
 pub mod stepper;
 pub mod vehicle;

@@ -133,6 +133,9 @@ impl Predictors {
     }
 }
 
+/// M and C by rows: (row_ptr, col_idx, M's values, C's values).
+pub(crate) type Rows<'a> = (&'a [usize], &'a [usize], &'a [f64], &'a [f64]);
+
 /// M and C on their shared sparsity pattern, stored by rows (both are symmetric), so that
 /// y = M q₁ + C q₂ is one gather pass; for k runs with interleaved states (entry (i, m) at
 /// i·k + m) the pattern is walked once for all of them. Each run's sum runs over the same
@@ -298,6 +301,12 @@ impl NewmarkRhs {
 
     pub fn nnz(&self) -> usize {
         self.col_idx.len()
+    }
+
+    /// M and C by rows (row_ptr, col_idx, M's values, C's values: the gather's order), or
+    /// None with a low-rank part of C (which the rows leave out).
+    pub(crate) fn rows(&self) -> Option<Rows<'_>> {
+        self.low_rank.is_empty().then_some((&self.row_ptr, &self.col_idx, &self.m, &self.c))
     }
 }
 

@@ -124,6 +124,14 @@ impl Cholesky {
     pub fn n(&self) -> usize {
         self.n
     }
+
+    /// The simplicial factor L by columns (col_ptr, row_idx, values: the diagonal first in each
+    /// column, the other rows below it) and the fill-reducing permutation (row i of the
+    /// permuted system is row perm[i] of the original), for kernels that substitute with it
+    /// (step_solve.rs).
+    pub(crate) fn parts(&self) -> (&[usize], &[usize], &[f64], &[usize]) {
+        (&self.col_ptr, &self.row_idx, &self.values, &self.fwd)
+    }
     /// Non-zeros of the factor L.
     pub fn factor_nnz(&self) -> usize {
         self.values.len()

@@ -18,6 +18,7 @@ use crate::fe::newmark::{NewmarkRhs, Predictors, StateMut};
 use crate::fe::recorder::StateView;
 use crate::fe::sparse::Cholesky;
 use crate::fe::statics::Statics;
+use crate::fe::step_solve::StepSolve;
 
 impl Shared {
     fn new(model: &Model) -> Result<Shared> {
@@ -113,6 +114,9 @@ pub struct Ensemble<'a> {
     /// The used columns' coefficients in column order, and the correction kernel's scratch.
     sorted_coef: Vec<f64>,
     kernel: Correction,
+    /// The step solve with the gather inside (a run alone), built when first needed.
+    fused: Option<StepSolve>,
+    fused_tried: bool,
 }
 
 impl<'a> Ensemble<'a> {
@@ -162,6 +166,8 @@ impl<'a> Ensemble<'a> {
             member_cols: Vec::new(),
             sorted_coef: Vec::new(),
             kernel: Correction::default(),
+            fused: None,
+            fused_tried: false,
         })
     }
 
@@ -235,6 +241,16 @@ impl<'a> Ensemble<'a> {
         }
     }
 
+    /// The fused step solve of a run alone (built on the first step with one lane), or None
+    /// when K̂ has a low-rank part.
+    fn step_solve(&mut self) -> Option<&mut StepSolve> {
+        if self.fused.is_none() && !self.fused_tried {
+            self.fused_tried = true;
+            self.fused = self.shared.fact.sparse_only().and_then(|f| StepSolve::new(f, &self.shared.rhs_op));
+        }
+        self.fused.as_mut()
+    }
+
     fn step(&mut self) -> std::result::Result<(), MemberError> {
         let k = self.width;
         self.step += 1;
@@ -243,14 +259,22 @@ impl<'a> Ensemble<'a> {
         let t = step as f64 * nm.dt;
         // Infrastructure predictors of all members: u* = K̂⁻¹ (M q1 + C q2 − B_p F_p).
         // (q1, q2 of the current state were stored by the previous step's update.)
-        self.shared.rhs_op.gather_predictors(&self.q, k, &mut self.rhs);
-        for (s, &m) in self.members.iter_mut().zip(&self.lanes) {
-            s.load(t, &mut self.rhs, k, m);
-        }
-        if k == 1 {
-            self.shared.fact.solve_in_place(&mut self.rhs);
+        if k == 1 && self.step_solve().is_some() {
+            // A run alone: the gather inside the substitution (step_solve.rs), the same bits.
+            let fused = self.fused.as_mut().expect("just built");
+            fused.clear_loads();
+            self.members[0].prescribed(t, |d, s| fused.load(d, s));
+            fused.solve(&self.q, &mut self.rhs);
         } else {
-            self.shared.fact.solve_many_in_place(&mut self.rhs, k);
+            self.shared.rhs_op.gather_predictors(&self.q, k, &mut self.rhs);
+            for (s, &m) in self.members.iter_mut().zip(&self.lanes) {
+                s.load(t, &mut self.rhs, k, m);
+            }
+            if k == 1 {
+                self.shared.fact.solve_in_place(&mut self.rhs);
+            } else {
+                self.shared.fact.solve_many_in_place(&mut self.rhs, k);
+            }
         }
         // Each member's vehicles and contact forces.
         {

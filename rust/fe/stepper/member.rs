@@ -325,11 +325,17 @@ impl<'a> Member<'a> {
     /// Start of a step: wheel positions, and the prescribed axle loads into this member's
     /// right-hand side (column m of k).
     pub(super) fn load(&mut self, t: f64, rhs: &mut [f64], k: usize, m: usize) {
+        self.prescribed(t, |d, s| rhs[d * k + m] -= s);
+    }
+
+    /// Start of a step: wheel positions, and every (DOF, coefficient × axle load) of the
+    /// prescribed axle loads, which the right-hand side subtracts in this order.
+    pub(super) fn prescribed(&mut self, t: f64, mut out: impl FnMut(usize, f64)) {
         self.locate(t);
         for (w, wh) in self.model.wheels.iter().enumerate() {
             if wh.contact.is_none() {
                 for &(d, c) in &self.funcs[w][..self.nfun[w]] {
-                    rhs[d * k + m] -= c * wh.load;
+                    out(d, c * wh.load);
                 }
             }
         }

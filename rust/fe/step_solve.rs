@@ -1,0 +1,281 @@
+//! A run's step solve u* = K̂⁻¹ (M q₁ + C q₂ − B_p F_p) in one walk: the Newmark right-hand side
+//! is gathered row by row inside the forward substitution, just before the row is eliminated,
+//! and the inverse permutation is written by the backward substitution.
+//!
+//! Why: the substitution is latency-bound (each row waits on the rows it depends on: sparse.rs),
+//! the gather throughput-bound and independent of the substitution; in one loop the
+//! processor runs the gather of the next rows while a row waits. Measured on the seed case
+//! (2 778 DOFs, 14 170 entries of M and C, 9 292 of L; a scratch timing loop, best of 50 × 200
+//! calls, one process): the gather 10.0 µs then faer's solve 29.4 µs, 39.4 µs in all; fused
+//! 31.6 µs. (Of the 31.6, this substitution with a one-entry gather per row takes 25.9 µs:
+//! u32 indices and the two permutation passes folded in; the floor of bench_floor.py stays
+//! faer's solve.)
+//!
+//! Same bits as `NewmarkRhs::gather_predictors`, the prescribed loads subtracted in their order,
+//! then `Cholesky::solve_in_place` (faer's simplicial LLᵀ substitution): each row's gather sums
+//! the same entries in the same order from zero; the forward substitution row by row subtracts
+//! l_ij y_j in increasing j, the order in which faer's column-by-column sweep subtracts them
+//! from that row, then scales by the reciprocal of the diagonal as faer does; the backward
+//! substitution is faer's (each column's entries in reverse storage order). Tested below
+//! against the two passes, bit for bit, on every ISA.
+use crate::fe::newmark::{NewmarkRhs, Predictors};
+use crate::fe::simd::{multiversion, Isa};
+use crate::fe::sparse::Cholesky;
+
+/// The fused step solve for one right-hand side (a run alone). Built from the factor of K̂ and
+/// the Newmark right-hand-side operator; only for a sparse K̂ without a low-rank part (a
+/// low-rank C adds a term to both: the two-pass path is used then).
+pub struct StepSolve {
+    n: usize,
+    /// Rows of L strictly below the diagonal (factor order), columns increasing.
+    fwd_ptr: Vec<u32>,
+    fwd_col: Vec<u32>,
+    fwd_val: Vec<f64>,
+    /// Columns of L strictly below the diagonal, each in reverse storage order.
+    bwd_ptr: Vec<u32>,
+    bwd_row: Vec<u32>,
+    bwd_val: Vec<f64>,
+    /// 1 / l_jj.
+    diag_inv: Vec<f64>,
+    /// Rows of M and C in factor order (row i of these is row perm[i] of M and C), their
+    /// columns in the original numbering (where q₁, q₂ are).
+    rhs_ptr: Vec<u32>,
+    rhs_col: Vec<u32>,
+    rhs_m: Vec<f64>,
+    rhs_c: Vec<f64>,
+    /// The original DOF of factor row i.
+    perm: Vec<u32>,
+    /// Per original DOF: the first of its prescribed loads in `loads`, or NONE.
+    load_at: Vec<u32>,
+    /// The prescribed loads of the step (DOF, c·F), stably sorted by DOF.
+    loads: Vec<(usize, f64)>,
+    work: Vec<f64>,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl StepSolve {
+    /// None when K̂ or C has a low-rank part (then `factor` is not K̂'s whole factor) or the
+    /// sizes do not fit u32 indices.
+    pub fn new(factor: &Cholesky, rhs: &NewmarkRhs) -> Option<StepSolve> {
+        let (col_ptr, row_idx, values, perm) = factor.parts();
+        let (row_ptr, col_idx, m, c) = rhs.rows()?;
+        let n = factor.n();
+        if rhs.n != n || values.len() >= NONE as usize || col_idx.len() >= NONE as usize || n >= NONE as usize {
+            return None;
+        }
+        let u32_of = |x: usize| x as u32; // every index fits (checked above)
+        let mut count = vec![0u32; n + 1];
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j] + 1..col_ptr[j + 1]] {
+                count[i + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let fwd_ptr = count.clone();
+        let (mut fwd_col, mut fwd_val) = (vec![0u32; values.len() - n], vec![0.0; values.len() - n]);
+        // Columns in increasing order: each row's entries come out in increasing column order.
+        for j in 0..n {
+            for p in col_ptr[j] + 1..col_ptr[j + 1] {
+                let q = &mut count[row_idx[p]];
+                fwd_col[*q as usize] = u32_of(j);
+                fwd_val[*q as usize] = values[p];
+                *q += 1;
+            }
+        }
+        let (mut bwd_ptr, mut bwd_row, mut bwd_val) = (vec![0u32], Vec::new(), Vec::new());
+        for j in 0..n {
+            for p in (col_ptr[j] + 1..col_ptr[j + 1]).rev() {
+                bwd_row.push(u32_of(row_idx[p]));
+                bwd_val.push(values[p]);
+            }
+            bwd_ptr.push(u32_of(bwd_row.len()));
+        }
+        let diag_inv = (0..n).map(|j| values[col_ptr[j]].recip()).collect();
+        let (mut rhs_ptr, mut rhs_col, mut rhs_m, mut rhs_c) = (vec![0u32], Vec::new(), Vec::new(), Vec::new());
+        for &r in perm {
+            for p in row_ptr[r]..row_ptr[r + 1] {
+                rhs_col.push(u32_of(col_idx[p]));
+                rhs_m.push(m[p]);
+                rhs_c.push(c[p]);
+            }
+            rhs_ptr.push(u32_of(rhs_col.len()));
+        }
+        Some(StepSolve {
+            n,
+            fwd_ptr,
+            fwd_col,
+            fwd_val,
+            bwd_ptr,
+            bwd_row,
+            bwd_val,
+            diag_inv,
+            rhs_ptr,
+            rhs_col,
+            rhs_m,
+            rhs_c,
+            perm: perm.iter().map(|&p| u32_of(p)).collect(),
+            load_at: vec![NONE; n],
+            loads: Vec::new(),
+            work: vec![0.0; n],
+        })
+    }
+
+    /// The step's prescribed loads, cleared (before `load`).
+    pub fn clear_loads(&mut self) {
+        for &(d, _) in &self.loads {
+            self.load_at[d] = NONE;
+        }
+        self.loads.clear();
+    }
+
+    /// A prescribed load: DOF d of the right-hand side gets −s (s = coefficient × axle load, as
+    /// the two-pass path subtracts it). Loads on one DOF are subtracted in the order given.
+    pub fn load(&mut self, d: usize, s: f64) {
+        self.loads.push((d, s));
+    }
+
+    /// x = K̂⁻¹ (M q₁ + C q₂ − the loads) for the run's predictors q (one lane).
+    pub fn solve(&mut self, q: &Predictors, x: &mut [f64]) {
+        self.solve_with(crate::fe::simd::isa(), q, x)
+    }
+
+    /// `solve` with the kernel compiled for `isa` (the same bits on every ISA).
+    pub(crate) fn solve_with(&mut self, isa: Isa, q: &Predictors, x: &mut [f64]) {
+        let n = self.n;
+        assert!(q.q1.len() == n && q.q2.len() == n && x.len() == n, "step solve: n");
+        assert!(self.loads.iter().all(|&(d, _)| d < n), "step solve: a load's DOF");
+        // Stable: loads on one DOF keep their order.
+        self.loads.sort_by_key(|&(d, _)| d);
+        for (p, &(d, _)) in self.loads.iter().enumerate() {
+            if p == 0 || self.loads[p - 1].0 != d {
+                self.load_at[d] = p as u32;
+            }
+        }
+        solve_isa(isa, self, q, x);
+    }
+}
+
+multiversion! { fn solve_isa<>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) => solve_kernel }
+
+#[inline(always)]
+fn solve_kernel(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
+    let n = s.n;
+    let (q1, q2, w) = (&q.q1[..n], &q.q2[..n], &mut s.work[..n]);
+    let x = &mut x[..n];
+    // SAFETY: built in `new` from a factor and an operator of order n: every pointer array has
+    // n + 1 non-decreasing entries ending at its arrays' length, every column, row and perm
+    // index is < n (the factor's layout is checked in `Cholesky::factor`, the operator's in
+    // `NewmarkRhs::new`); every load's DOF is < n (asserted in `solve`), and load_at marks only
+    // DOFs of `loads`. q1, q2, w and x have length n.
+    unsafe {
+        let at = |v: &[u32], i: usize| *v.get_unchecked(i) as usize;
+        // L y = P b, row by row: b's row gathered first, then the loads, then the elimination.
+        for i in 0..n {
+            let r = at(&s.perm, i);
+            let mut b = 0.0;
+            for p in at(&s.rhs_ptr, i)..at(&s.rhs_ptr, i + 1) {
+                let j = at(&s.rhs_col, p);
+                b += s.rhs_m.get_unchecked(p) * q1.get_unchecked(j) + s.rhs_c.get_unchecked(p) * q2.get_unchecked(j);
+            }
+            let mut l = *s.load_at.get_unchecked(r) as usize;
+            if l != NONE as usize {
+                while l < s.loads.len() && s.loads.get_unchecked(l).0 == r {
+                    b -= s.loads.get_unchecked(l).1;
+                    l += 1;
+                }
+            }
+            for p in at(&s.fwd_ptr, i)..at(&s.fwd_ptr, i + 1) {
+                b -= s.fwd_val.get_unchecked(p) * w.get_unchecked(at(&s.fwd_col, p));
+            }
+            *w.get_unchecked_mut(i) = b * s.diag_inv.get_unchecked(i);
+        }
+        // Lᵀ z = y, column by column from the last; z scattered back to the original order.
+        for j in (0..n).rev() {
+            let mut acc = 0.0;
+            for p in at(&s.bwd_ptr, j)..at(&s.bwd_ptr, j + 1) {
+                acc += s.bwd_val.get_unchecked(p) * w.get_unchecked(at(&s.bwd_row, p));
+            }
+            let z = (w.get_unchecked(j) - acc) * s.diag_inv.get_unchecked(j);
+            *w.get_unchecked_mut(j) = z;
+            *x.get_unchecked_mut(at(&s.perm, j)) = z;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::assembly::Csc;
+    use crate::fe::newmark::Newmark;
+
+    #[test]
+    fn fused_step_solve_is_the_gather_then_the_solve_bit_for_bit() {
+        // A scrambled grid (AMD permutes it, the factor fills in) as K̂; M and C on patterns of
+        // their own (C wider than M), so the gather's rows and the factor's differ.
+        let (g, n) = (9usize, 81usize);
+        let id = |r: usize, c: usize| (r * g + c) * 29 % n; // 29 is coprime to 81
+        let (mut tk, mut tm, mut tc) = (Vec::new(), Vec::new(), Vec::new());
+        for r in 0..g {
+            for c in 0..g {
+                let i = id(r, c);
+                tk.push((i, i, 4.3 + 0.01 * i as f64));
+                tm.push((i, i, 1.0 + 0.1 * (i % 7) as f64));
+                tc.push((i, i, 0.2));
+                for (dr, dc) in [(1, 0), (0, 1)] {
+                    if r + dr < g && c + dc < g {
+                        let j = id(r + dr, c + dc);
+                        for (a, b) in [(i, j), (j, i)] {
+                            tk.push((a, b, -1.0));
+                            tm.push((a, b, 0.05));
+                            tc.push((a, b, -0.03));
+                        }
+                    }
+                }
+                if r + 2 < g {
+                    let j = id(r + 2, c);
+                    tc.push((i, j, 0.01));
+                    tc.push((j, i, 0.01));
+                }
+            }
+        }
+        let mut chol = Cholesky::factor(n, &tk, "test").unwrap();
+        let op = NewmarkRhs::new(&Csc::from_triplets(n, &tm), &Csc::from_triplets(n, &tc));
+        let nm = Newmark::new(1e-3, 0.25, 0.5);
+        let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 1e-3).collect();
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 1e-2).collect();
+        let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.07).sin()).collect();
+        let mut q = Predictors::default();
+        q.set(&nm, &u, &v, &a);
+        // Loads: none, one, two on one DOF (order matters), several DOFs.
+        let cases: [&[(usize, f64)]; 4] =
+            [&[], &[(5, 1.5e3)], &[(7, 1e5), (7, -3.3e-3), (2, 0.7)], &[(80, 1.0), (0, 2.0), (40, -9e4), (80, 1e-9)]];
+        let mut fused = StepSolve::new(&chol, &op).unwrap();
+        for isa in Isa::available() {
+            for loads in cases {
+                let mut want = vec![0.0; n];
+                op.gather_predictors(&q, 1, &mut want);
+                for &(d, s) in loads {
+                    want[d] -= s;
+                }
+                chol.solve_in_place(&mut want);
+                fused.clear_loads();
+                for &(d, s) in loads {
+                    fused.load(d, s);
+                }
+                let mut got = vec![f64::NAN; n];
+                fused.solve_with(isa, &q, &mut got);
+                for i in 0..n {
+                    assert_eq!(got[i].to_bits(), want[i].to_bits(), "{isa:?}, loads {loads:?}, row {i}");
+                }
+            }
+        }
+        // A low-rank C: not fused.
+        let lr = crate::fe::low_rank::LowRank {
+            terms: vec![crate::fe::low_rank::Term { dofs: vec![1, 2], u: vec![1.0, 0.5], d: 2.0 }],
+        };
+        assert!(StepSolve::new(&chol, &op.clone().with_low_rank(lr)).is_none());
+    }
+}
