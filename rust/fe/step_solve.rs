@@ -11,6 +11,13 @@
 //! u32 indices and the two permutation passes folded in; the floor of bench_floor.py stays
 //! faer's solve.)
 //!
+//! Unit-load columns (stepper/columns.rs) ride along as further lanes (`solve_and_columns`):
+//! one column the front wheel will reach costs about 1.1 µs more than the solve alone (33.0
+//! against 31.9 µs), where a column in a batch of 8 of `Cholesky::solve_many_in_place` costs
+//! about 7 µs (2 solves per batch); the passage, columns as lanes against in batches, A/B in
+//! one process (process CPU, best of 15 each, 5 sittings at load 3–5): 2 % faster in 4, 2 %
+//! slower in 1.
+//!
 //! Same bits as `NewmarkRhs::gather_predictors`, the prescribed loads subtracted in their order,
 //! then `Cholesky::solve_in_place` (faer's simplicial LLᵀ substitution): each row's gather sums
 //! the same entries in the same order from zero; the forward substitution row by row subtracts
@@ -43,8 +50,9 @@ pub struct StepSolve {
     rhs_col: Vec<u32>,
     rhs_m: Vec<f64>,
     rhs_c: Vec<f64>,
-    /// The original DOF of factor row i.
+    /// The original DOF of factor row i, and the factor row of each original DOF.
     perm: Vec<u32>,
+    inv: Vec<u32>,
     /// Per original DOF: the first of its prescribed loads in `loads`, or NONE.
     load_at: Vec<u32>,
     /// The prescribed loads of the step (DOF, c·F), stably sorted by DOF.
@@ -53,6 +61,9 @@ pub struct StepSolve {
 }
 
 const NONE: u32 = u32::MAX;
+
+/// The most unit-load columns one step solve carries as extra lanes.
+pub const MAX_COLUMNS: usize = 2;
 
 impl StepSolve {
     /// None when K̂ or C has a low-rank part (then `factor` is not K̂'s whole factor) or the
@@ -117,6 +128,13 @@ impl StepSolve {
             rhs_m,
             rhs_c,
             perm: perm.iter().map(|&p| u32_of(p)).collect(),
+            inv: {
+                let mut inv = vec![0u32; n];
+                for (i, &p) in perm.iter().enumerate() {
+                    inv[p] = u32_of(i);
+                }
+                inv
+            },
             load_at: vec![NONE; n],
             loads: Vec::new(),
             work: vec![0.0; n],
@@ -144,6 +162,12 @@ impl StepSolve {
 
     /// `solve` with the kernel compiled for `isa` (the same bits on every ISA).
     pub(crate) fn solve_with(&mut self, isa: Isa, q: &Predictors, x: &mut [f64]) {
+        self.prepare_loads(q, x);
+        solve_one_isa(isa, self, q, x);
+    }
+
+    /// Check the sizes, sort the loads by DOF and mark each DOF's first load.
+    fn prepare_loads(&mut self, q: &Predictors, x: &[f64]) {
         let n = self.n;
         assert!(q.q1.len() == n && q.q2.len() == n && x.len() == n, "step solve: n");
         assert!(self.loads.iter().all(|&(d, _)| d < n), "step solve: a load's DOF");
@@ -154,14 +178,51 @@ impl StepSolve {
                 self.load_at[d] = p as u32;
             }
         }
-        solve_isa(isa, self, q, x);
+    }
+
+    /// `solve`, and with it the columns K̂⁻¹ e_d of the DOFs `dofs` (at most `MAX_COLUMNS`) as
+    /// further lanes of the same walk, into `cols` (n × dofs.len(), interleaved: entry (i, m)
+    /// at i·dofs.len() + m). Each lane's operations are those of a solve alone.
+    pub fn solve_and_columns(&mut self, q: &Predictors, x: &mut [f64], dofs: &[usize], cols: &mut Vec<f64>) {
+        self.solve_and_columns_with(crate::fe::simd::isa(), q, x, dofs, cols)
+    }
+
+    pub(crate) fn solve_and_columns_with(
+        &mut self,
+        isa: Isa,
+        q: &Predictors,
+        x: &mut [f64],
+        dofs: &[usize],
+        cols: &mut Vec<f64>,
+    ) {
+        let n = self.n;
+        assert!(dofs.len() <= MAX_COLUMNS && dofs.iter().all(|&d| d < n), "step solve: column DOFs");
+        if dofs.is_empty() {
+            return self.solve_with(isa, q, x);
+        }
+        let mut units = [0usize; MAX_COLUMNS];
+        for (u, &d) in units.iter_mut().zip(dofs) {
+            *u = self.inv[d] as usize;
+        }
+        cols.clear();
+        cols.resize(n * dofs.len(), 0.0);
+        self.work.resize(n * (dofs.len() + 1), 0.0);
+        self.prepare_loads(q, x);
+        let units = &units[..dofs.len()];
+        match dofs.len() {
+            1 => solve_isa::<2>(isa, self, q, x, units, cols),
+            _ => solve_isa::<3>(isa, self, q, x, units, cols),
+        }
     }
 }
 
-multiversion! { fn solve_isa<>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) => solve_kernel }
+multiversion! { fn solve_one_isa<>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) => solve_one }
 
+/// The step's right-hand side alone: `solve_kernel` with L = 1 written out (the generic form
+/// measured slower on the seed case: the substitution alone 26.0 µs written out, 28.6–31.1
+/// generic; examples timing loop, best of 50 × 200).
 #[inline(always)]
-fn solve_kernel(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
+fn solve_one(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
     let n = s.n;
     let (q1, q2, w) = (&q.q1[..n], &q.q2[..n], &mut s.work[..n]);
     let x = &mut x[..n];
@@ -201,6 +262,77 @@ fn solve_kernel(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
             let z = (w.get_unchecked(j) - acc) * s.diag_inv.get_unchecked(j);
             *w.get_unchecked_mut(j) = z;
             *x.get_unchecked_mut(at(&s.perm, j)) = z;
+        }
+    }
+}
+
+multiversion! { fn solve_isa<const L: usize>(s: &mut StepSolve, q: &Predictors, x: &mut [f64], units: &[usize], cols: &mut [f64]) => solve_kernel }
+
+/// L lanes: lane 0 the step's right-hand side (gathered), lanes 1.. the unit loads at factor
+/// rows units[0..L − 1] (their solutions into `cols`, L − 1 interleaved, original order).
+#[inline(always)]
+fn solve_kernel<const L: usize>(s: &mut StepSolve, q: &Predictors, x: &mut [f64], units: &[usize], cols: &mut [f64]) {
+    let n = s.n;
+    assert!(L >= 1 && units.len() == L - 1 && cols.len() == n * (L - 1) && s.work.len() >= n * L, "step solve: lanes");
+    let (q1, q2, w) = (&q.q1[..n], &q.q2[..n], &mut s.work[..n * L]);
+    let x = &mut x[..n];
+    // SAFETY: built in `new` from a factor and an operator of order n: every pointer array has
+    // n + 1 non-decreasing entries ending at its arrays' length, every column, row and perm
+    // index is < n (the factor's layout is checked in `Cholesky::factor`, the operator's in
+    // `NewmarkRhs::new`); every load's DOF is < n (asserted in `solve`), and load_at marks only
+    // DOFs of `loads`. q1, q2 and x have length n, w n·L and cols n·(L − 1) (asserted above).
+    unsafe {
+        let at = |v: &[u32], i: usize| *v.get_unchecked(i) as usize;
+        // L y = P b, row by row: b's row gathered first, then the loads, then the elimination.
+        for i in 0..n {
+            let r = at(&s.perm, i);
+            let mut b = [0.0f64; L];
+            for p in at(&s.rhs_ptr, i)..at(&s.rhs_ptr, i + 1) {
+                let j = at(&s.rhs_col, p);
+                b[0] += s.rhs_m.get_unchecked(p) * q1.get_unchecked(j) + s.rhs_c.get_unchecked(p) * q2.get_unchecked(j);
+            }
+            let mut l = *s.load_at.get_unchecked(r) as usize;
+            if l != NONE as usize {
+                while l < s.loads.len() && s.loads.get_unchecked(l).0 == r {
+                    b[0] -= s.loads.get_unchecked(l).1;
+                    l += 1;
+                }
+            }
+            for (be, &u) in b[1..].iter_mut().zip(units) {
+                if u == i {
+                    *be = 1.0;
+                }
+            }
+            for p in at(&s.fwd_ptr, i)..at(&s.fwd_ptr, i + 1) {
+                let (v, c) = (*s.fwd_val.get_unchecked(p), at(&s.fwd_col, p));
+                for (e, be) in b.iter_mut().enumerate() {
+                    *be -= v * w.get_unchecked(c * L + e);
+                }
+            }
+            let d = *s.diag_inv.get_unchecked(i);
+            for (e, be) in b.iter().enumerate() {
+                *w.get_unchecked_mut(i * L + e) = be * d;
+            }
+        }
+        // Lᵀ z = y, column by column from the last; z scattered back to the original order.
+        for j in (0..n).rev() {
+            let mut acc = [0.0f64; L];
+            for p in at(&s.bwd_ptr, j)..at(&s.bwd_ptr, j + 1) {
+                let (v, r) = (*s.bwd_val.get_unchecked(p), at(&s.bwd_row, p));
+                for (e, a) in acc.iter_mut().enumerate() {
+                    *a += v * w.get_unchecked(r * L + e);
+                }
+            }
+            let (d, r) = (*s.diag_inv.get_unchecked(j), at(&s.perm, j));
+            for (e, a) in acc.iter().enumerate() {
+                let z = (w.get_unchecked(j * L + e) - a) * d;
+                *w.get_unchecked_mut(j * L + e) = z;
+                if e == 0 {
+                    *x.get_unchecked_mut(r) = z;
+                } else {
+                    *cols.get_unchecked_mut(r * (L - 1) + e - 1) = z;
+                }
+            }
         }
     }
 }
@@ -269,6 +401,25 @@ mod tests {
                 fused.solve_with(isa, &q, &mut got);
                 for i in 0..n {
                     assert_eq!(got[i].to_bits(), want[i].to_bits(), "{isa:?}, loads {loads:?}, row {i}");
+                }
+                // With one and two unit-load columns as further lanes: the step's lane unchanged,
+                // each column that of a solve of e_d alone.
+                for dofs in [&[17usize][..], &[80, 0], &[3, 3]] {
+                    let (mut got2, mut cols) = (vec![f64::NAN; n], Vec::new());
+                    fused.solve_and_columns_with(isa, &q, &mut got2, dofs, &mut cols);
+                    assert!(got2.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{isa:?} {dofs:?}");
+                    for (m, &d) in dofs.iter().enumerate() {
+                        let mut e = vec![0.0; n];
+                        e[d] = 1.0;
+                        chol.solve_in_place(&mut e);
+                        for i in 0..n {
+                            assert_eq!(
+                                cols[i * dofs.len() + m].to_bits(),
+                                e[i].to_bits(),
+                                "{isa:?} column {d} row {i}"
+                            );
+                        }
+                    }
                 }
             }
         }

@@ -137,6 +137,30 @@ impl ColumnCache {
         self.batch = b;
     }
 
+    /// Up to `max` DOFs ahead of a front wheel on surface element `elem` (that element and the
+    /// next `PREFETCH_ELEMENTS`, nearest first) without a column, into `out` (cleared): the
+    /// columns a step solve computes as its extra lanes (step_solve.rs) before a wheel needs them.
+    pub(super) fn missing_ahead(&self, surface: &[SurfaceElement], elem: usize, max: usize, out: &mut Vec<usize>) {
+        out.clear();
+        for el in surface.iter().skip(elem).take(PREFETCH_ELEMENTS + 1) {
+            for &d in el.dofs.iter().flatten() {
+                if out.len() == max {
+                    return;
+                }
+                if self.cols[d].is_none() && self.solves(d) && !out.contains(&d) {
+                    out.push(d);
+                }
+            }
+        }
+    }
+
+    /// Keep the columns of `dofs`, solved elsewhere: x holds them interleaved (n × dofs.len(),
+    /// as `store_all`).
+    pub(super) fn store(&mut self, dofs: &[usize], x: &[f64]) {
+        assert!(dofs.len() <= PREFETCH && x.len() == self.scratch.len() * dofs.len(), "column cache: sizes");
+        self.store_all(dofs, x);
+    }
+
     /// Keep the column of DOF dofs[m] for every lane m of the k interleaved solutions in x, each
     /// truncated to its window: where it exceeds `tol` × its peak, widened to whole row blocks.
     /// (Walked row by row over all lanes at once: contiguous reads, the same peak, window and
@@ -145,9 +169,25 @@ impl ColumnCache {
         let k = dofs.len();
         let n = x.len() / k;
         let mut peak = [0.0f64; PREFETCH];
-        for row in x.chunks_exact(k) {
-            for (p, v) in peak.iter_mut().zip(row) {
-                *p = p.max(v.abs());
+        if k == 1 {
+            // One column (a step solve's extra lane): eight independent chains of max, not one
+            // (the same peak: max is exact and ignores order). With one chain the truncation of a column
+            // took about 11 µs, twice its share in a batch of 8 (perf, seed case).
+            let mut p8 = [0.0f64; 8];
+            for c in x.chunks_exact(8) {
+                for (p, v) in p8.iter_mut().zip(c) {
+                    *p = p.max(v.abs());
+                }
+            }
+            for v in x.chunks_exact(8).remainder() {
+                p8[0] = p8[0].max(v.abs());
+            }
+            peak[0] = p8.iter().fold(0.0f64, |a, &b| a.max(b));
+        } else {
+            for row in x.chunks_exact(k) {
+                for (p, v) in peak.iter_mut().zip(row) {
+                    *p = p.max(v.abs());
+                }
             }
         }
         let cut: Vec<f64> = peak[..k].iter().map(|p| self.tol * p).collect();

@@ -117,6 +117,9 @@ pub struct Ensemble<'a> {
     /// The step solve with the gather inside (a run alone), built when first needed.
     fused: Option<StepSolve>,
     fused_tried: bool,
+    /// Columns computed ahead of the front wheel by this step's solve, and their values.
+    ahead: Vec<usize>,
+    ahead_cols: Vec<f64>,
 }
 
 impl<'a> Ensemble<'a> {
@@ -168,6 +171,8 @@ impl<'a> Ensemble<'a> {
             kernel: Correction::default(),
             fused: None,
             fused_tried: false,
+            ahead: Vec::new(),
+            ahead_cols: Vec::new(),
         })
     }
 
@@ -264,7 +269,15 @@ impl<'a> Ensemble<'a> {
             let fused = self.fused.as_mut().expect("just built");
             fused.clear_loads();
             self.members[0].prescribed(t, |d, s| fused.load(d, s));
-            fused.solve(&self.q, &mut self.rhs);
+            // A column the front wheel will need, as a further lane of this solve: about 1.1 µs
+            // against about 7 µs as one of a batch of 8 (2 solves) on the seed case.
+            self.members[0].columns_ahead(&self.shared.cache, 1, &mut self.ahead);
+            if self.ahead.is_empty() {
+                fused.solve(&self.q, &mut self.rhs);
+            } else {
+                fused.solve_and_columns(&self.q, &mut self.rhs, &self.ahead, &mut self.ahead_cols);
+                self.shared.cache.store(&self.ahead, &self.ahead_cols);
+            }
         } else {
             self.shared.rhs_op.gather_predictors(&self.q, k, &mut self.rhs);
             for (s, &m) in self.members.iter_mut().zip(&self.lanes) {

@@ -341,6 +341,17 @@ impl<'a> Member<'a> {
         }
     }
 
+    /// The DOFs ahead of this run's front wheel without a column (up to `max`, into `out`):
+    /// those its front wheel reaches next (`ColumnCache::missing_ahead`). Call after `prescribed`.
+    pub(super) fn columns_ahead(&self, cache: &ColumnCache, max: usize, out: &mut Vec<usize>) {
+        let m = self.model;
+        let front = m.contact_wheels.iter().filter(|&&w| self.nfun[w] > 0).map(|&w| self.elem[w]).max();
+        match front {
+            Some(e) => cache.missing_ahead(&m.layout.surface, e, max, out),
+            None => out.clear(),
+        }
+    }
+
     /// After the solve (the lane holds this member's u*): the vehicle predictor, the
     /// flexibility G, the predicted penetrations and the contact Newton for this member's forces.
     #[inline(never)]
