@@ -103,7 +103,9 @@ def report(line_speed_kmh, repeats):
     print(f"  the FE cross-check passage inside it (_core.run): {fe:.2f} s = {fe / replay:.2f}x the core screening "
           f"(the floor of the ratio is 1 + this)")
     print(f"  ratio whole / core screening (wall): {whole / replay:.2f}x  (target <= 2x)")
-    print("  per turn (whole, in core, core alone): " + "; ".join(f"{a:.2f} {b:.2f} {c:.2f}" for a, b, c, *_ in turns))
+    print("  per turn (whole, in core, core alone): " + "; ".join(f"{a:.2f} {b:.2f} {c:.2f}" for a, b, c, *_ in turns)
+          + "; each turn's own ratio (its assessment, then its replay): "
+          + ", ".join(f"{t[0] / t[2]:.2f}x" for t in turns))
     wc, rc = min(t[6] for t in turns), min(t[7] for t in turns)
     print(f"  CPU time (every thread): whole {wc:.2f} s, core screening alone {rc:.2f} s: ratio {wc / rc:.2f}x; per turn "
           + "; ".join(f"{t[6]:.2f} {t[7]:.2f}" for t in turns))
