@@ -87,6 +87,29 @@ fn lane_width(live: usize) -> usize {
     live.max(1).next_power_of_two()
 }
 
+/// Sort `v` (distinct items) ascending, in O(len) when it is a sequence of ascending runs in
+/// descending order (the correction's columns: wheel by wheel from the front one, each wheel's
+/// DOFs ascending): the runs taken last to first; any other order falls back to
+/// `sort_unstable` (the same result: the items are distinct). Measured on the seed case: the
+/// sort of 64 columns per step was about 1 % of the passage (perf), now ≈ 0.
+fn sort_reversed_runs(v: &mut Vec<(usize, usize)>, out: &mut Vec<(usize, usize)>) {
+    out.clear();
+    let mut end = v.len();
+    while end > 0 {
+        let mut start = end - 1;
+        while start > 0 && v[start - 1] < v[start] {
+            start -= 1;
+        }
+        out.extend_from_slice(&v[start..end]);
+        end = start;
+    }
+    if out.windows(2).all(|w| w[0] < w[1]) {
+        std::mem::swap(v, out);
+    } else {
+        v.sort_unstable();
+    }
+}
+
 /// Runs that share one K̂_I, stepped in lockstep. A member whose run ends leaves the group.
 pub struct Ensemble<'a> {
     shared: Shared,
@@ -114,6 +137,8 @@ pub struct Ensemble<'a> {
     /// The used columns' coefficients in column order, and the correction kernel's scratch.
     sorted_coef: Vec<f64>,
     kernel: Correction,
+    /// Scratch of `sort_reversed_runs`.
+    runs: Vec<(usize, usize)>,
     /// The step solve with the gather inside (a run alone), built when first needed.
     fused: Option<StepSolve>,
     fused_tried: bool,
@@ -169,6 +194,7 @@ impl<'a> Ensemble<'a> {
             member_cols: Vec::new(),
             sorted_coef: Vec::new(),
             kernel: Correction::default(),
+            runs: Vec::new(),
             fused: None,
             fused_tried: false,
             ahead: Vec::new(),
@@ -377,8 +403,10 @@ impl<'a> Ensemble<'a> {
         let (rhs, sorted_coef, kernel) = (&mut self.rhs, &mut self.sorted_coef, &mut self.kernel);
         let isa = crate::fe::simd::isa();
         if users.iter().all(|u| u.0 == live) {
-            // Every member uses every column (same speed and train): all k at once.
-            used.sort_unstable();
+            // Every member uses every column (same speed and train): all k at once. The columns
+            // come wheel by wheel from the front wheel, each wheel's DOFs ascending: reversed,
+            // in order but within each wheel (`sort_reversed_runs`).
+            sort_reversed_runs(used, &mut self.runs);
             let cols: Vec<Window> = used.iter().map(|&(d, _)| window(d)).collect();
             sorted_coef.clear();
             for &(_, slot) in used.iter() {
@@ -396,6 +424,31 @@ impl<'a> Ensemble<'a> {
                 sorted_coef.extend(mc.iter().map(|&(_, slot)| coef[slot * k + m]));
                 kernel.apply_member(isa, 1 + m, Lane { rhs, k, m }, &cols, sorted_coef);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod sort_tests {
+    use super::sort_reversed_runs;
+
+    #[test]
+    fn reversed_runs_sort_like_the_standard_sort() {
+        let cases: [&[usize]; 6] = [
+            &[],
+            &[5],
+            &[40, 41, 42, 43, 20, 21, 22, 23, 3, 4, 7, 8], // wheels from the front: the fast path
+            &[1, 2, 3, 4],                                 // one run
+            &[9, 8, 7, 1],                                 // runs of one
+            &[20, 21, 40, 41, 3, 30, 31],                  // runs that interleave: the fallback
+        ];
+        let mut scratch = Vec::new();
+        for c in cases {
+            let mut v: Vec<(usize, usize)> = c.iter().enumerate().map(|(i, &d)| (d, i)).collect();
+            let mut want = v.clone();
+            want.sort_unstable();
+            sort_reversed_runs(&mut v, &mut scratch);
+            assert_eq!(v, want, "{c:?}");
         }
     }
 }
