@@ -5,18 +5,17 @@
 //! Why: the substitution is latency-bound (each row waits on the rows it depends on: sparse.rs),
 //! the gather throughput-bound and independent of the substitution; in one loop the
 //! processor runs the gather of the next rows while a row waits. Measured on the seed case
-//! (2 778 DOFs, 14 170 entries of M and C, 9 292 of L; a scratch timing loop, best of 50 × 200
-//! calls, one process): the gather 10.0 µs then faer's solve 29.4 µs, 39.4 µs in all; fused
-//! 31.6 µs. (Of the 31.6, this substitution with a one-entry gather per row takes 25.9 µs:
-//! u32 indices and the two permutation passes folded in; the floor of bench_floor.py stays
-//! faer's solve.)
+//! (2 778 DOFs, 14 170 entries of M and C, 9 292 of L; `cargo bench --bench step_solve`, one
+//! process, best of 30 × 200 calls, two runs): the gather 9.7–9.9 µs then faer's solve
+//! 28.4–28.5 µs, 38.5–38.9 µs in all; fused 31.3–31.6 µs. Of that, this substitution with a
+//! one-entry gather per row takes 25.7–25.9 µs (u32 indices, the two permutation passes folded
+//! in); the floor of benches/bench_floor.py stays faer's solve (BENCHMARKS.md says both).
 //!
 //! Unit-load columns (stepper/columns.rs) ride along as further lanes (`solve_and_columns`):
-//! one column the front wheel will reach costs about 1.1 µs more than the solve alone (33.0
-//! against 31.9 µs), where a column in a batch of 8 of `Cholesky::solve_many_in_place` costs
-//! about 7 µs (2 solves per batch); the passage, columns as lanes against in batches, A/B in
-//! one process (process CPU, best of 15 each, 5 sittings at load 3–5): 2 % faster in 4, 2 %
-//! slower in 1.
+//! one column costs 1.1–1.3 µs more than the solve alone, where a column in a batch of 8 of
+//! `Cholesky::solve_many_in_place` costs about 7 µs (2 solves per batch); the passage, columns
+//! as lanes against in batches, A/B in one process (process CPU, best of 15 each, 5 sittings at
+//! load 3–5): 2 % faster in 4, 2 % slower in 1.
 //!
 //! Same bits as `NewmarkRhs::gather_predictors`, the prescribed loads subtracted in their order,
 //! then `Cholesky::solve_in_place` (faer's simplicial LLᵀ substitution): each row's gather sums
@@ -220,7 +219,7 @@ multiversion! { fn solve_one_isa<>(s: &mut StepSolve, q: &Predictors, x: &mut [f
 
 /// The step's right-hand side alone: `solve_kernel` with L = 1 written out (the generic form
 /// measured slower on the seed case: the substitution alone 26.0 µs written out, 28.6–31.1
-/// generic; examples timing loop, best of 50 × 200).
+/// generic; a timing loop as benches/step_solve.rs, best of 50 × 200).
 #[inline(always)]
 fn solve_one(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
     let n = s.n;
