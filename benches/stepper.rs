@@ -8,6 +8,10 @@
 //! 37 samples per member) and of 35–80 km/h, against the same passages run one by one in this
 //! process: passages per core-second (process CPU time) and the gain.
 //!
+//! Then the moving window's line table (issue 33): the seed train at 80 km/h over n × 30 m
+//! (smooth track, one record every 100 steps), solver.window = "auto", the time per step at each
+//! n and its ratio to the 4-span line's, measured in this one process.
+//!
 //!     cargo bench --bench stepper            # full run
 //!     cargo test --bench stepper             # smoke run (each case a few steps)
 use std::time::{Duration, Instant};
@@ -15,7 +19,7 @@ use std::time::{Duration, Instant};
 use criterion::Criterion;
 
 use _core::fe::baseline::{rebuild_step_seconds, solve_seconds};
-use _core::fe::stepper::{run, run_ensemble};
+use _core::fe::stepper::{run, run_ensemble, run_with_window, WindowMode};
 use _core::{Model, ModelSpec};
 
 const CASES: &[&str] = &[
@@ -199,4 +203,53 @@ fn main() {
         println!("(smoke run, debug build: 256 steps per case, times extrapolated; `cargo bench --bench stepper` for the figures)");
     }
     ensemble_table(full);
+    window_table(full);
+}
+
+/// The seed passage at 80 km/h over n × 30 m simply supported spans, smooth, a midspan section
+/// per deck, one record every 100 steps (256 spans recorded every step would hold ~20 GB).
+fn line(n: usize) -> Model {
+    let mut s = load_spec("seed_80");
+    s.decks = vec![s.decks[0].clone(); n];
+    s.output.sections_m = (0..n).map(|i| 15.0 + 30.0 * i as f64).collect();
+    s.irregularity.x_m.clear();
+    s.irregularity.r_m.clear();
+    s.irregularity.slope.clear();
+    s.solver.record_every = 100;
+    Model::build(s).unwrap()
+}
+
+/// Issue 33's cost per step at 256 spans over that at 4 (target <= 1.5), with the window "auto".
+fn window_table(full: bool) {
+    let spans: &[usize] = if full { &[4, 16, 64, 256] } else { &[4, 16] };
+    println!("\nmoving window (solver.window = \"auto\"), seed train at 80 km/h over n x 30 m, one process:");
+    println!(
+        "{:>6} {:>8} {:>8} {:>10} {:>11} {:>8} {:>10}",
+        "spans", "n_dof", "steps", "ms/step", "passage s", "window", "vs 4 spans"
+    );
+    let mut first = None;
+    for &n in spans {
+        let model = line(n);
+        let limit = if full { usize::MAX } else { 256 };
+        let t0 = Instant::now();
+        let out = run_with_window(&model, false, WindowMode::Auto, &mut |s, _| s < limit);
+        let dt = t0.elapsed().as_secs_f64();
+        let steps = if full { model.n_steps } else { limit.min(model.n_steps) };
+        let used = out.as_ref().ok().and_then(|o| o.window.as_ref()).is_some_and(|w| w.used);
+        let per = dt / steps as f64;
+        let base = *first.get_or_insert(per);
+        println!(
+            "{:>6} {:>8} {:>8} {:>10.4} {:>11.2} {:>8} {:>9.2}x",
+            n,
+            model.n_dof(),
+            model.n_steps,
+            1e3 * per,
+            dt,
+            if full { used.to_string() } else { "-".into() },
+            per / base
+        );
+    }
+    if !full {
+        println!("(smoke run, debug build: 256 steps per line; `cargo bench --bench stepper` for the figures)");
+    }
 }

@@ -91,13 +91,17 @@ def test_the_seed_case_runs_the_full_model_bit_for_bit():
 
 def test_sixteen_spans_in_the_window_agree_with_the_full_model():
     """16 × 30 m, the seed train: the default window against the full model. Decks enter it from
-    rest 60 to 90 m ahead of the front axle; every summary peak within 1e-6 relative, every history
-    within 1e-4 of its peak (measured: histories 6e-7, the core's every-step extremes 8e-8)."""
+    rest 60 to 90 m ahead of the front axle and leave it 30 m behind the rear axle into the
+    coupled reduced tail (every deck but the last one the train reaches: 15); every summary peak
+    within 1e-6 relative, every history within 1e-4 of its peak (measured: histories 1.7e-5 (a
+    deck acceleration, what the tail's modes left out), the summary's peaks 5e-8), and the
+    estimate within a factor 2 of the measured history error (1.5e-5)."""
     auto, off = ttbi.simulate(_case([30.0] * 16)), ttbi.simulate(_case([30.0] * 16, "off"))
     w = auto.attrs["window"]
     assert w["used"] is True and w["mode"] == "auto" and w["ahead_m"] >= 59.9 and w["behind_m"] >= 30.0
     assert w["jumps"] > 0 and w["max_window_dofs"] <= auto.n_dof and 0.0 <= w["estimated_error"] < 1e-4
-    assert w["decks_continued"] == 0 and "no deck left it" in w["note"]  # behind_m: the rule, no deck was cut off
+    assert w["decks_continued"] == 15 and "coupled reduced tail" in w["note"] and w["mode_sets_reused"] >= 12
+    assert w["factors_reused"] > 0 and 0 < w["max_tail_coords"] and w["tail_projection_error"] <= w["estimated_error"]
     assert off.attrs["window"]["used"] is False
     pa, po = dict(_peaks(auto.summary())), dict(_peaks(off.summary()))
     assert pa.keys() == po.keys() and len(po) >= 16 * 2 + 4
@@ -107,6 +111,9 @@ def test_sixteen_spans_in_the_window_agree_with_the_full_model():
         x, y = getattr(off.bridge, name), getattr(auto.bridge, name)
         assert np.max(np.abs(y - x) / np.max(np.abs(x), axis=0)) <= 1e-4, name
     assert np.max(np.abs(auto.contact_force - off.contact_force) / np.max(np.abs(off.contact_force), axis=0)) <= 1e-4
+    worst = max(float(np.max(np.abs(getattr(auto.bridge, n) - getattr(off.bridge, n))
+                             / np.max(np.abs(getattr(off.bridge, n)), axis=0))) for n in ("_d", "_a", "_m"))
+    assert worst <= 2.0 * w["estimated_error"], (worst, w["estimated_error"])
 
 
 def _mixed_spec():
@@ -136,9 +143,9 @@ def test_a_continuous_unit_between_simple_spans_agrees_with_the_full_model():
 
 
 def test_given_margins_and_their_checks():
-    """The margins can be given (the core's ``window_margins``, for checking): decks then leave the
-    window at the rear at the margin alone, without waiting until they are quiet. Margins below
-    the least the window takes are refused, naming them."""
+    """The margins can be given (the core's ``window_margins``, for checking): decks leave the
+    window at the rear at that margin into the tail, as with the default. Margins below the least
+    the window takes are refused, naming them."""
     model, _, _ = prepare(_case([30.0] * 12))
     w = _core.run([model], window_margins=(60.0, 40.0))[0]["window"]
     assert w["used"] and w["behind_m"] >= 40.0 and w["decks_continued"] > 0 and w["mode_sets_reused"] > 0

@@ -101,7 +101,7 @@ class _RunRecordsBase(TypedDict):
 
 class WindowReport(TypedDict):
     """What the moving window did in one passage (rust/fe/stepper/window): margins (m), counts,
-    the two measured truncation ratios and their maximum, the estimate."""
+    the three measured truncation ratios and their maximum, the estimate."""
     used: bool
     ahead_m: float
     behind_m: float
@@ -109,6 +109,7 @@ class WindowReport(TypedDict):
     estimated_error: float
     ahead_static_ratio: float
     rear_cut_force_ratio: float
+    tail_projection_error: float
     jumps: int
     factors_built: int
     factors_reused: int
@@ -119,6 +120,8 @@ class WindowReport(TypedDict):
     max_continued: int
     max_window_dofs: int
     max_modes_kept: int
+    max_tail_coords: int
+    modes_pruned: int
 
 
 class RunRecords(_RunRecordsBase, total=False):

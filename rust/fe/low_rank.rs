@@ -81,6 +81,10 @@ impl LowRank {
 pub struct EffectiveFactor {
     chol: Cholesky,
     woodbury: Option<Woodbury>,
+    /// A symmetric low-rank update of the whole matrix, K̂ + Σ d u uᵀ (`set_update`: a moving
+    /// window's Schur complement of the reduced tail behind it, fe/stepper/window/tail.rs),
+    /// applied by a second Woodbury correction after the first.
+    update: Option<Woodbury>,
 }
 
 struct Woodbury {
@@ -99,7 +103,7 @@ impl EffectiveFactor {
     pub fn new(n: usize, triplets: &[(usize, usize, f64)], low_rank: &LowRank, a1: f64, what: &str) -> Result<Self> {
         let mut chol = Cholesky::factor(n, triplets, what)?;
         if low_rank.is_empty() {
-            return Ok(EffectiveFactor { chol, woodbury: None });
+            return Ok(EffectiveFactor { chol, woodbury: None, update: None });
         }
         let r = low_rank.terms.len();
         let mut z = vec![0.0; n * r];
@@ -126,7 +130,46 @@ impl EffectiveFactor {
         Ok(EffectiveFactor {
             chol,
             woodbury: Some(Woodbury { terms: low_rank.terms.clone(), z, w, n, t: vec![0.0; r] }),
+            update: None,
         })
+    }
+
+    /// Solve with K̂ + Σ_j d_j u_j u_jᵀ from now on (`update`'s terms, unscaled; empty: K̂ again),
+    /// replacing any update set before: Z = K̂⁻¹ U by the solve without update, then every
+    /// solve adds the correction y − Z W (Uᵀ y), W = (I + D Uᵀ Z)⁻¹ D. The updated matrix must
+    /// be regular (a Schur complement of a positive definite matrix is).
+    pub fn set_update(&mut self, update: &LowRank, what: &str) -> Result<()> {
+        self.update = None;
+        if update.is_empty() {
+            return Ok(());
+        }
+        let n = self.chol_n();
+        let r = update.terms.len();
+        let mut z = vec![0.0; n * r];
+        for (j, t) in update.terms.iter().enumerate() {
+            let col = &mut z[j * n..(j + 1) * n];
+            for (&i, &u) in t.dofs.iter().zip(&t.u) {
+                col[i] = u;
+            }
+            self.solve_in_place(col);
+        }
+        let mut g = DMatrix::<f64>::identity(r, r);
+        for (i, ti) in update.terms.iter().enumerate() {
+            for j in 0..r {
+                let zj = &z[j * n..(j + 1) * n];
+                g[(i, j)] += ti.d * ti.dofs.iter().zip(&ti.u).map(|(&q, &u)| u * zj[q]).sum::<f64>();
+            }
+        }
+        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(r, update.terms.iter().map(|t| t.d)));
+        let w = g.lu().solve(&d).ok_or_else(|| {
+            TtbiError::Factorization(format!("{what}: the update's Woodbury matrix I + D Uᵀ K̂⁻¹ U is singular"))
+        })?;
+        self.update = Some(Woodbury { terms: update.terms.clone(), z, w, n, t: vec![0.0; r] });
+        Ok(())
+    }
+
+    fn chol_n(&self) -> usize {
+        self.chol.n()
     }
 
     /// x ← K̂⁻¹ x
@@ -135,13 +178,16 @@ impl EffectiveFactor {
         if let Some(wb) = &mut self.woodbury {
             wb.correct_lane(x, 1, 0);
         }
+        if let Some(wb) = &mut self.update {
+            wb.correct_lane(x, 1, 0);
+        }
     }
 
     /// X ← K̂⁻¹ X for k right-hand sides interleaved in `x` (entry (i, m) at i·k + m); each
     /// lane's correction is the arithmetic of `solve_in_place`, so a lane's bits are its own.
     pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) {
         self.chol.solve_many_in_place(x, k);
-        if let Some(wb) = &mut self.woodbury {
+        for wb in [&mut self.woodbury, &mut self.update].into_iter().flatten() {
             for m in 0..k {
                 wb.correct_lane(x, k, m);
             }
@@ -242,5 +288,54 @@ mod tests {
             }
             assert!((yi - e).abs() < 1e-14);
         }
+    }
+
+    /// `set_update` (a negative-definite rank-2 update, as a Schur complement is) against the
+    /// dense inverse of the updated whole matrix; an empty update restores the plain solve.
+    #[test]
+    fn an_update_solves_the_updated_matrix() {
+        let n = 8;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push((i, i, 5.0 + i as f64 * 0.2));
+            if i + 1 < n {
+                t.push((i, i + 1, -1.0));
+                t.push((i + 1, i, -1.0));
+            }
+        }
+        let lr = LowRank { terms: vec![Term { dofs: vec![1, 2], u: vec![0.4, -0.6], d: 1.5 }] };
+        let up = LowRank {
+            terms: vec![
+                Term { dofs: vec![6, 7], u: vec![0.8, 0.6], d: -0.9 },
+                Term { dofs: vec![6, 7], u: vec![-0.6, 0.8], d: -0.3 },
+            ],
+        };
+        let a1 = 0.7;
+        let mut full = DMatrix::<f64>::zeros(n, n);
+        for &(i, j, v) in &t {
+            full[(i, j)] += v;
+        }
+        for (tm, s) in lr.terms.iter().map(|x| (x, a1)).chain(up.terms.iter().map(|x| (x, 1.0))) {
+            for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
+                for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
+                    full[(i, j)] += s * tm.d * ui * uj;
+                }
+            }
+        }
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos()).collect();
+        let exact = full.lu().solve(&nalgebra::DVector::from_column_slice(&b)).unwrap();
+        let mut f = EffectiveFactor::new(n, &t, &lr, a1, "test").unwrap();
+        let mut plain = b.clone();
+        f.solve_in_place(&mut plain);
+        f.set_update(&up, "test").unwrap();
+        let mut x = b.clone();
+        f.solve_in_place(&mut x);
+        for i in 0..n {
+            assert!((x[i] - exact[i]).abs() < 1e-12 * exact.amax(), "{i}: {} vs {}", x[i], exact[i]);
+        }
+        f.set_update(&LowRank::default(), "test").unwrap();
+        let mut y = b.clone();
+        f.solve_in_place(&mut y);
+        assert_eq!(y, plain);
     }
 }

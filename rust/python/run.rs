@@ -131,6 +131,7 @@ fn output_dict<'py>(py: Python<'py>, mut out: RunOutput) -> PyResult<Bound<'py, 
         wd.set_item("estimated_error", w.estimated_error)?;
         wd.set_item("ahead_static_ratio", w.ahead_static_ratio)?;
         wd.set_item("rear_cut_force_ratio", w.rear_cut_force_ratio)?;
+        wd.set_item("tail_projection_error", w.tail_projection_error)?;
         for (k, v) in [
             ("jumps", w.jumps),
             ("factors_built", w.factors_built),
@@ -142,6 +143,8 @@ fn output_dict<'py>(py: Python<'py>, mut out: RunOutput) -> PyResult<Bound<'py, 
             ("max_continued", w.max_continued),
             ("max_window_dofs", w.max_window_dofs),
             ("max_modes_kept", w.max_modes_kept),
+            ("max_tail_coords", w.max_tail_coords),
+            ("modes_pruned", w.modes_pruned),
         ] {
             wd.set_item(k, v)?;
         }

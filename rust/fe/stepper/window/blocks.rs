@@ -4,7 +4,7 @@
 //! window of whole blocks is the DOF range lo..hi and the system it solves is the principal
 //! submatrix of the global one on that range: every DOF outside it held at zero (Dirichlet).
 //! Restricted matrices are compared by value (`Signature`): on a line of identical spans the
-//! window's matrices repeat after each jump, and one factor (one set of modes) serves them all.
+//! window's matrices repeat after each jump, and one factor (one tail basis) serves them all.
 use crate::fe::assembly::Csc;
 use crate::fe::layout::{DofKind, Layout};
 use crate::fe::low_rank::{LowRank, Term};
@@ -125,46 +125,99 @@ pub(super) fn restrict_low_rank(lr: &LowRank, lo: usize, hi: usize) -> std::resu
 }
 
 /// Relative difference (of each matrix's largest entry) below which two restricted systems
-/// are taken as the same: a factor or a set of modes of one serves the other. 1e-13 is about
-/// the rounding of element matrices assembled at other x (a few ulps of the entries).
-pub(super) const SAME_REL: f64 = 1e-13;
+/// are taken as the same: a factor or a basis of one serves the other. Identical spans differ
+/// by more than rounding: the track's and each deck's Rayleigh coefficients come from the
+/// deck's own computed modes, so C of two windows of identical 30 m decks differs by up to
+/// 6e-9 of its largest entry (K by 1e-13; measured on 14 × 30 m), and an entry that cancels to
+/// zero in one is a rounding residue in the other. 1e-8 takes them as equal: a reused factor
+/// then solves K̂ = K + a0 M + a1 C off by ~1e-9 of its largest entry (a1 C is a fifth of K̂
+/// there), far inside the window's 1e-6 and 1e-4 tolerances.
+pub(super) const SAME_REL: f64 = 1e-8;
+
+/// A matrix as compared: order, column pointers, rows, values, the largest magnitude.
+type Compared = (usize, Vec<usize>, Vec<usize>, Vec<f64>, f64);
 
 /// The values of a restricted system (its matrices and low-rank terms), to compare by value.
 pub(super) struct Signature {
+    mats: Vec<Compared>,
+    /// The low-rank terms' DOFs and facts of the system's place (`with`), compared exactly.
     pattern: Vec<usize>,
-    /// Per part: its values and their largest magnitude.
-    parts: Vec<(Vec<f64>, f64)>,
+    /// The low-rank terms' values and their largest magnitude.
+    lr: (Vec<f64>, f64),
+}
+
+fn amax(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+/// Whether two CSC matrices of one order agree entry by entry within `tol` (an entry absent
+/// from one counts as zero there).
+fn close(a: (&[usize], &[usize], &[f64]), b: (&[usize], &[usize], &[f64]), tol: f64) -> bool {
+    let n = a.0.len() - 1;
+    (0..n).all(|j| {
+        let (mut p, pe, mut q, qe) = (a.0[j], a.0[j + 1], b.0[j], b.0[j + 1]);
+        while p < pe || q < qe {
+            let (ra, rb) = (a.1.get(p).filter(|_| p < pe), b.1.get(q).filter(|_| q < qe));
+            let (x, y) = match (ra, rb) {
+                (Some(&i), Some(&k)) if i == k => {
+                    (p, q) = (p + 1, q + 1);
+                    (a.2[p - 1], b.2[q - 1])
+                }
+                (Some(&i), Some(&k)) if i < k => {
+                    p += 1;
+                    (a.2[p - 1], 0.0)
+                }
+                (Some(_), None) => {
+                    p += 1;
+                    (a.2[p - 1], 0.0)
+                }
+                _ => {
+                    q += 1;
+                    (0.0, b.2[q - 1])
+                }
+            };
+            if (x - y).abs() > tol {
+                return false;
+            }
+        }
+        true
+    })
 }
 
 impl Signature {
     pub(super) fn of(mats: &[&Csc], lr: &LowRank) -> Signature {
-        let mut pattern = Vec::new();
-        let mut parts = Vec::new();
-        for c in mats {
-            pattern.push(c.n);
-            pattern.extend_from_slice(&c.col_ptr);
-            pattern.extend_from_slice(&c.row_idx);
-            parts.push((c.val.clone(), c.val.iter().fold(0.0f64, |a, v| a.max(v.abs()))));
-        }
-        pattern.push(lr.terms.len());
+        let m = mats.iter().map(|c| (c.n, c.col_ptr.clone(), c.row_idx.clone(), c.val.clone(), amax(&c.val))).collect();
+        let mut pattern = vec![lr.terms.len()];
         let mut vals = Vec::new();
         for t in &lr.terms {
+            pattern.push(t.dofs.len());
             pattern.extend_from_slice(&t.dofs);
             vals.extend_from_slice(&t.u);
             vals.push(t.d);
         }
-        let m = vals.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        parts.push((vals, m));
-        Signature { pattern, parts }
+        let mx = amax(&vals);
+        Signature { mats: m, pattern, lr: (vals, mx) }
+    }
+
+    /// The signature with `extra` facts of the system's place (e.g. its boundary rows) that
+    /// must be equal too.
+    pub(super) fn with(mut self, extra: &[usize]) -> Signature {
+        self.pattern.push(extra.len());
+        self.pattern.extend_from_slice(extra);
+        self
     }
 
     pub(super) fn same(&self, o: &Signature) -> bool {
+        let lr_tol = SAME_REL * self.lr.1.max(o.lr.1);
         self.pattern == o.pattern
-            && self.parts.len() == o.parts.len()
-            && self.parts.iter().zip(&o.parts).all(|((a, sa), (b, sb))| {
-                let tol = SAME_REL * sa.max(*sb);
-                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
-            })
+            && self.mats.len() == o.mats.len()
+            && self.lr.0.len() == o.lr.0.len()
+            && self.lr.0.iter().zip(&o.lr.0).all(|(x, y)| (x - y).abs() <= lr_tol)
+            && self
+                .mats
+                .iter()
+                .zip(&o.mats)
+                .all(|(a, b)| a.0 == b.0 && close((&a.1, &a.2, &a.3), (&b.1, &b.2, &b.3), SAME_REL * a.4.max(b.4)))
     }
 }
 

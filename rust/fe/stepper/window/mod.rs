@@ -2,26 +2,33 @@
 //! grow with its length. The model (layout, matrices) is built once for the whole line; the
 //! time loop solves only the window, whole blocks (blocks.rs: a deck with the track on it, or
 //! the track before the first deck or after the last) from `behind_m` behind the rear axle to
-//! `ahead_m` ahead of the front one, rounded out to block ends. Every DOF outside the window
-//! is held at zero in the window's matrices: ahead of it the line is at rest (it enters the
-//! window from rest), behind it each deck carries on as free vibration in its own modes
-//! (modal.rs), recorded and with its peaks counted, until it can no longer move any of its
-//! probes by `modal::DROP_TOL` of their peaks. The window jumps by whole blocks; its matrices
-//! are compared by value after each jump and a factor (a deck's modes) is reused when they
-//! are the same (identical spans): one factorization for a line of identical spans.
+//! `ahead_m` ahead of the front one, rounded out to block ends. Ahead of the window the line is
+//! at rest (held at zero; a block enters the window from rest). Behind it, a block leaves on a
+//! purely geometric rule (once `behind_m` behind the rear axle) into the coupled reduced tail
+//! (tail.rs: Craig–Bampton, stepped with the window in the same Newmark step), recorded and
+//! with its peaks counted, and is dropped at the tail's far end once quiet (rear.rs). The
+//! window jumps by whole blocks; its matrices are compared by value after each jump and a
+//! factor is reused when they are the same (identical spans): one factorization of the window
+//! for a line of identical spans (the tail's coupling is a rank-p update of it).
 //!
 //! What is left out, and stated in the result: the line's motion ahead of the window (it
-//! starts from the static deflection at t = 0 there and is zero after), and the coupling
-//! through the track at the window's rear cut (a deck leaving and the window both continue
-//! with the cut rail held; the force that cut carried is measured at every jump).
+//! starts from the static deflection at t = 0 there and is zero after), the modes of a block's
+//! interior of least reach (`basis::TAIL_MODE_TOL`) when it joins the tail and later, and the blocks dropped
+//! at the tail's far end.
+mod basis;
 mod blocks;
-mod modal;
 mod rear;
+mod tail;
+#[cfg(test)]
+mod tail_tests;
 
 use std::time::Instant;
 
+use std::rc::Rc;
+
+use basis::Reduced;
 use blocks::{restrict, restrict_low_rank, Blocks, Cache, Signature};
-use modal::{Continued, ModeSet};
+use tail::Tail;
 
 use super::columns::ColumnCache;
 use super::flexibility::Flexibility;
@@ -43,31 +50,14 @@ use crate::fe::recorder::StateView;
 /// unit near the train is inside whole (a 3-span unit cut at its far end while the train came
 /// onto it put 9e-6 into its acceleration peaks; cut a block further, 2e-7).
 pub const DEFAULT_AHEAD_M: f64 = 30.0;
-/// Default least margin behind the rear axle (m) to the window's rear cut. With "auto" a deck
-/// leaves the window only once it is that far behind and its motion has also decayed to
-/// `DEPART_TOL` of its peaks (docs/model.md: a deck continued in its own modes with its rail
-/// cut and held drifts from the coupled line by a sizeable part of its motion, measured).
+/// Default margin behind the rear axle (m) to the window's rear cut: a block leaves the window
+/// into the coupled reduced tail (tail.rs) once it ends this far behind the rear axle.
 pub const DEFAULT_BEHIND_M: f64 = 30.0;
-/// With "auto", a deck leaves the window at the rear once no probe of it (section or deck end:
-/// displacement, velocity, acceleration, slope, moment, shear) moves by more than this fraction
-/// of its largest magnitude so far: its continuation then errs by a fraction of that.
-pub const DEPART_TOL: f64 = 2e-5;
-/// With "auto", a block leaves the window at the rear only once the force the cut behind the
-/// new rearmost block would carry (its rail's coupling: K u + C v + M a of the leaving DOFs on
-/// the window's rows) has stayed within this fraction of the largest static wheel load at
-/// `CUT_CHECKS` checks running (a quarter period of a 4 Hz deck apart). Measured on 16 × 30 m
-/// with the seed train: a cut carrying 0.44 of a wheel load put 3.8e-2 of its peak
-/// acceleration into the rearmost deck's history (the error falls ~30× per deck ahead).
-pub const CUT_TOL: f64 = 1e-4;
-const CUT_CHECKS: usize = 4;
-/// Window systems (factor, right-hand side and the values they are compared by: some 40 MB at
-/// 25 000 DOFs) and decks' mode sets kept for reuse, the least recently used dropped beyond
-/// (measured: keeping every one doubled the peak memory of a 64-span passage; four systems
-/// still cost 167 MB there, and on that line no window system repeated).
+/// Window systems (factor, right-hand side and the values they are compared by) kept for
+/// reuse, the least recently used dropped beyond.
 const SYSTEMS_KEPT: usize = 2;
-pub(super) const MODE_SETS_KEPT: usize = 4;
-/// Steps between two checks of whether the rearmost block may leave.
-const DEPART_CHECK_STEPS: usize = 64;
+/// Block bases of the tail (tail.rs) kept for reuse.
+const BASES_KEPT: usize = 4;
 /// The smallest margins a window takes (m): the wheels' unit-load columns reach a few metres.
 pub const MIN_MARGIN_M: f64 = 10.0;
 /// "auto" uses the window when the decks are longer than the window's widest extent (train,
@@ -100,21 +90,30 @@ pub struct WindowInfo {
     pub jumps: usize,
     pub factors_built: usize,
     pub factors_reused: usize,
+    /// The tail's block bases (tail.rs) built and reused.
     pub mode_sets_built: usize,
     pub mode_sets_reused: usize,
+    /// Decks that joined the tail, decks dropped at its far end, the most blocks in it at once.
     pub decks_continued: usize,
     pub decks_settled: usize,
     pub max_continued: usize,
     pub max_window_dofs: usize,
+    /// The most fixed-interface modes of a tail block, and the most coordinates of the tail.
     pub max_modes_kept: usize,
+    pub max_tail_coords: usize,
+    /// Modes the tail's blocks left out after joining, their motion decayed (tail.rs, `prune`).
+    pub modes_pruned: usize,
+    /// The largest change the projection onto a tail block's basis made at a probe of its deck
+    /// when it joined (value, rate or acceleration, over that probe's largest magnitude so far).
+    pub tail_projection_error: f64,
     /// The static deflection at t = 0 outside the first window (beyond its front cut, and behind
     /// its rear cut when the train starts on the line), over its peak.
     pub ahead_static_ratio: f64,
-    /// The largest force the rear cut carried when a block left (N), over the largest static
-    /// wheel load.
+    /// The largest force the cut at the tail's far end carried when a block was dropped there
+    /// (N), over the largest static wheel load.
     pub rear_cut_force_ratio: f64,
-    /// max(ahead_static_ratio, rear_cut_force_ratio): the estimate of the truncation error
-    /// relative to the peaks (docs/model.md compares it with the measured error).
+    /// max(ahead_static_ratio, tail_projection_error, rear_cut_force_ratio): the estimate of the
+    /// truncation error relative to the peaks (docs/model.md compares it with the measured error).
     pub estimated_error: f64,
 }
 
@@ -150,8 +149,7 @@ pub fn run_with_window(model: &Model, full_field: bool, mode: WindowMode, progre
                         "solver.window = 'auto': the line is too short for a window to pay (decks shorter than the train, {DEFAULT_AHEAD_M} m ahead, {DEFAULT_BEHIND_M} m behind, a deck each side and {AUTO_SPARE_DECKS} decks more): the full model"
                     ))
                 } else {
-                    let adaptive = mode == WindowMode::Auto;
-                    return WindowRun::new(model, b, ahead_m, behind_m, adaptive)?.run(progress);
+                    return WindowRun::new(model, b, ahead_m, behind_m)?.run(progress);
                 }
             }
         }
@@ -203,6 +201,8 @@ struct DeckProbes {
     scale: Vec<[f64; 3]>,
     /// Least and largest value and acceleration so far: [min u, max u, min a, max a].
     ext: Vec<[f64; 4]>,
+    /// Largest magnitudes (value, rate, acceleration) since the tail's last drop check (rear.rs).
+    recent: Vec<[f64; 3]>,
 }
 
 struct WindowRun<'a> {
@@ -225,17 +225,18 @@ struct WindowRun<'a> {
     hi: usize,
     systems: Cache<System>,
     current: usize,
-    modes: Cache<ModeSet>,
-    continued: Vec<Continued>,
+    bases: Cache<Rc<Reduced>>,
+    tail: Tail,
+    /// The largest force (N) the cut at the tail's far end carried since the last drop check,
+    /// and the time (s) of that check.
+    far_cut_recent: f64,
+    checked_t: f64,
     probes: Vec<DeckProbes>,
     info: WindowInfo,
     corr: Vec<(usize, f64)>,
     coef: Vec<f64>,
     kernel: Correction,
     max_wheel_load: f64,
-    /// Decks leave at the rear only once quiet (`DEPART_TOL`; "auto"), or at the margin alone.
-    adaptive: bool,
-    calm_checks: usize,
     /// The least margins seen (m): front cut ahead of the front axle, rear axle ahead of the rear cut.
     ahead_seen: f64,
     behind_seen: f64,
@@ -260,7 +261,7 @@ fn build_system(nm: &Newmark, k: &Csc, m: &Csc, c: &Csc, lr: &LowRank) -> Result
 }
 
 impl<'a> WindowRun<'a> {
-    fn new(model: &'a Model, blocks: Blocks, ahead_m: f64, behind_m: f64, adaptive: bool) -> Result<WindowRun<'a>> {
+    fn new(model: &'a Model, blocks: Blocks, ahead_m: f64, behind_m: f64) -> Result<WindowRun<'a>> {
         let t0 = Instant::now();
         let nm = newmark_of(model);
         let n = model.n_dof();
@@ -300,7 +301,7 @@ impl<'a> WindowRun<'a> {
         q.set(&nm, &u[lo..hi], &v[lo..hi], &a[lo..hi]);
         // Every deck's probes (sections, deck ends) and their magnitudes at t = 0.
         let mut probes: Vec<DeckProbes> = (0..model.layout.decks.len())
-            .map(|_| DeckProbes { funcs: Vec::new(), scale: Vec::new(), ext: Vec::new() })
+            .map(|_| DeckProbes { funcs: Vec::new(), scale: Vec::new(), ext: Vec::new(), recent: Vec::new() })
             .collect();
         let deck_of =
             |f: &[(usize, f64)]| f.first().and_then(|&(d, _)| block_of_dof(&blocks, d)).and_then(|b| blocks.deck[b]);
@@ -324,6 +325,7 @@ impl<'a> WindowRun<'a> {
         for p in probes.iter_mut() {
             p.scale = vec![[0.0; 3]; p.funcs.len()];
             p.ext = vec![[0.0; 4]; p.funcs.len()];
+            p.recent = vec![[0.0; 3]; p.funcs.len()];
         }
         let max_wheel_load = model.static_wheel_loads.iter().fold(0.0f64, |p, x| p.max(x.abs())).max(1.0);
         info.max_window_dofs = hi - lo;
@@ -346,16 +348,16 @@ impl<'a> WindowRun<'a> {
             hi,
             systems,
             current,
-            modes: Cache::new(),
-            continued: Vec::new(),
+            bases: Cache::new(),
+            tail: Tail::default(),
+            far_cut_recent: 0.0,
+            checked_t: 0.0,
             probes,
             info,
             corr: Vec::new(),
             coef: Vec::new(),
             kernel: Correction::default(),
             max_wheel_load,
-            adaptive,
-            calm_checks: 0,
             ahead_seen: f64::INFINITY,
             behind_seen: f64::INFINITY,
         };
@@ -375,23 +377,19 @@ impl<'a> WindowRun<'a> {
             }
         }
         progress(total, total);
-        let (s, f) = (&self.systems, &self.modes);
+        let (s, f) = (&self.systems, &self.bases);
         self.info.factors_built = s.built;
         self.info.factors_reused = s.reused;
         self.info.mode_sets_built = f.built;
         self.info.mode_sets_reused = f.reused;
-        self.info.estimated_error = self.info.ahead_static_ratio.max(self.info.rear_cut_force_ratio);
+        self.info.estimated_error =
+            self.info.ahead_static_ratio.max(self.info.tail_projection_error).max(self.info.rear_cut_force_ratio);
         // The margins as run: the least seen (whole blocks: at least those asked for).
         self.info.ahead_m = if self.ahead_seen.is_finite() { self.ahead_seen } else { self.ahead_m };
         self.info.behind_m = if self.behind_seen.is_finite() { self.behind_seen } else { self.behind_m };
-        let rear = if self.adaptive {
-            format!("decks leave it at the rear once at least {} m behind the rear axle and quiet (every probe within {DEPART_TOL:e} of its peak)", self.behind_m)
-        } else {
-            format!("decks leave it at the rear {} m behind the rear axle", self.behind_m)
-        };
         self.info.note = format!(
-            "a moving window of whole decks, at least {} m ahead of the front axle; {rear}, and continue in their own modes",
-            self.ahead_m
+            "a moving window of whole decks, at least {} m ahead of the front axle; decks leave it at the rear {} m behind the rear axle into a coupled reduced tail (Craig-Bampton: the rail at the cuts physical, fixed-interface modes of least reach left out within {:e} of every probe's peak), stepped with the window and dropped at its far end once quiet",
+            self.ahead_m, self.behind_m, basis::TAIL_MODE_TOL
         );
         let info = self.info.clone();
         let mut out = self.member.into_output(&self.shared, t_loop.elapsed().as_secs_f64(), 1);
@@ -402,21 +400,7 @@ impl<'a> WindowRun<'a> {
     fn step(&mut self, step: usize) -> Result<()> {
         let nm = self.nm;
         let t = step as f64 * nm.dt;
-        let (geo_lo, nb_hi) = extent(self.model, &self.blocks, t, self.ahead_m, self.behind_m, self.b_lo);
-        let mut nb_lo = self.b_lo;
-        if !self.adaptive {
-            nb_lo = geo_lo;
-        } else if step % DEPART_CHECK_STEPS == 0 && nb_lo < geo_lo {
-            // The rearmost block leaves when quiet and its cut has carried next to nothing for
-            // CUT_CHECKS checks running.
-            let cut = self.blocks.start[nb_lo + 1];
-            let calm = self.cut_force(cut) <= CUT_TOL;
-            self.calm_checks = if calm { self.calm_checks + 1 } else { 0 };
-            if self.calm_checks >= CUT_CHECKS && self.quiet(nb_lo)? {
-                nb_lo += 1;
-                self.calm_checks = 0;
-            }
-        }
+        let (nb_lo, nb_hi) = extent(self.model, &self.blocks, t, self.ahead_m, self.behind_m, self.b_lo);
         if (nb_lo, nb_hi) != (self.b_lo, self.b_hi) {
             self.jump(nb_lo, nb_hi, t)?;
         }
@@ -424,6 +408,7 @@ impl<'a> WindowRun<'a> {
         self.ahead_seen = self.ahead_seen.min(self.blocks.x1[self.b_hi - 1] - x_front);
         let (lo, hi) = (self.lo, self.hi);
         self.shared.rhs_op.gather_predictors(&self.q, 1, &mut self.rhs[lo..hi]);
+        self.tail.condense(&self.q, &mut self.rhs[lo..hi]);
         self.member.load(t, &mut self.rhs, 1, 0);
         self.shared.fact.solve_in_place(&mut self.rhs[lo..hi]);
         {
@@ -433,6 +418,11 @@ impl<'a> WindowRun<'a> {
             self.member.contact(t, step, infra, LaneRef { x: &self.rhs, k: 1, m: 0 })?;
         }
         self.correct();
+        if !self.tail.advance(&nm, &self.rhs[lo..hi], &mut self.u, &mut self.v, &mut self.a) {
+            return Err(TtbiError::Divergence(format!(
+                "at t = {t:.6} s (step {step}): non-finite state of the moving window's reduced tail: the run diverged"
+            )));
+        }
         let state = StateMut { u: &mut self.u[lo..hi], v: &mut self.v[lo..hi], a: &mut self.a[lo..hi] };
         if !self.shared.rhs_op.update_and_predict(&nm, &self.rhs[lo..hi], state, &mut self.q) {
             let bad = (lo..hi).find(|&p| !(self.u[p].is_finite() && self.v[p].is_finite())).unwrap_or(lo);
@@ -442,12 +432,7 @@ impl<'a> WindowRun<'a> {
                 "at t = {t:.6} s (step {step}), wheelset {w}: non-finite infrastructure state (first at DOF {bad}, x = {x:.3} m): the run diverged \
                  (likely causes: a stiffness, mass or load far outside the physical range, or a contact force that grew without bound)")));
         }
-        for c in self.continued.iter_mut() {
-            c.step(&nm, &mut self.u, &mut self.v, &mut self.a);
-        }
-        if step % 64 == 0 {
-            self.settle();
-        }
+        self.far_cut_recent = self.far_cut_recent.max(self.tail.far_cut_force());
         self.track_scales();
         self.member.finish(t, step, StateView { u: &self.u, v: &self.v, a: &self.a, k: 1, m: 0 })?;
         let x_rear = self.member.x_rear(t);
@@ -485,33 +470,40 @@ impl<'a> WindowRun<'a> {
         self.kernel.apply_all(crate::fe::simd::isa(), 0, &mut self.rhs, 1, &cols, &self.coef);
     }
 
-    /// The largest magnitudes so far of the probes of the decks in the window.
+    /// The largest magnitudes so far (and since the last drop check) of the probes of the decks
+    /// in the window and in the tail.
     fn track_scales(&mut self) {
-        for b in self.b_lo..self.b_hi {
+        let tail = self.tail.blocks.iter().map(|j| j.block);
+        for b in tail.chain(self.b_lo..self.b_hi) {
             let Some(dk) = self.blocks.deck[b] else { continue };
             let p = &mut self.probes[dk];
-            for (((f, moving), s), e) in p.funcs.iter().zip(p.scale.iter_mut()).zip(p.ext.iter_mut()) {
+            let all = p.funcs.iter().zip(p.scale.iter_mut()).zip(p.ext.iter_mut()).zip(p.recent.iter_mut());
+            for ((((f, moving), s), e), r) in all {
                 let ap = |x: &[f64]| f.iter().map(|&(d, c)| c * x[d]).sum::<f64>();
                 let u = ap(&self.u);
                 s[0] = s[0].max(u.abs());
+                r[0] = r[0].max(u.abs());
                 (e[0], e[1]) = (e[0].min(u), e[1].max(u));
                 if *moving {
-                    let a = ap(&self.a);
-                    s[1] = s[1].max(ap(&self.v).abs());
+                    let (v, a) = (ap(&self.v).abs(), ap(&self.a));
+                    s[1] = s[1].max(v);
                     s[2] = s[2].max(a.abs());
+                    r[1] = r[1].max(v);
+                    r[2] = r[2].max(a.abs());
                     (e[2], e[3]) = (e[2].min(a), e[3].max(a));
                 }
             }
         }
     }
 
-    /// Move the window to blocks nb_lo..nb_hi: blocks behind it leave (continued in their
-    /// modes), blocks ahead enter at rest; the window's system is found or built.
+    /// Move the window to blocks nb_lo..nb_hi: a quiet block at the tail's far end is dropped,
+    /// blocks behind the window join the tail, blocks ahead enter at rest; the window's system
+    /// is found or built, and updated by the tail's coupling.
     fn jump(&mut self, nb_lo: usize, nb_hi: usize, t: f64) -> Result<()> {
         self.info.jumps += 1;
         let (nlo, nhi) = self.blocks.dofs(nb_lo, nb_hi);
+        self.drop_quiet(t);
         if nlo > self.lo {
-            self.measure_cut(nlo);
             let x_rear = self.member.x_rear(t);
             for b in self.b_lo..nb_lo {
                 self.depart(b, x_rear)?;
@@ -531,6 +523,11 @@ impl<'a> WindowRun<'a> {
             self.current = idx;
         }
         self.current = self.systems.keep_recent(SYSTEMS_KEPT, self.current);
+        let inf = &self.model.infra;
+        let update = self.tail.rebuild([&inf.k, &inf.m, &inf.c], &nm, nlo, nhi, [&self.u, &self.v, &self.a])?;
+        self.shared.fact.set_update(&update, "the moving window coupled to its reduced tail")?;
+        self.tail_changes();
+        self.info.max_tail_coords = self.info.max_tail_coords.max(self.tail.coords());
         (self.b_lo, self.b_hi, self.lo, self.hi) = (nb_lo, nb_hi, nlo, nhi);
         self.info.max_window_dofs = self.info.max_window_dofs.max(nhi - nlo);
         self.shared.cache.reset(nlo, nhi - nlo);

@@ -1,115 +1,153 @@
-//! The window's rear: blocks leaving it (their decks continued in their own modes, modal.rs),
-//! when they may leave (quiet, and the cut behind the new rearmost block carrying next to
-//! nothing), and continued decks that have settled.
-use super::modal::{Continued, ModeSet, Probe, Projection};
-use super::{restricted, WindowRun, DEPART_TOL, MODE_SETS_KEPT};
+//! The window's rear: blocks leaving it into the coupled reduced tail (tail.rs), on the
+//! geometric rule alone, and blocks dropped at the tail's far end once quiet.
+use std::rc::Rc;
+
+use super::basis::{ProbeView, Reduced, DROP_TOL, JOIN_SHARE, TAIL_MODE_TOL};
+use super::{restricted, WindowRun, BASES_KEPT};
 use crate::error::Result;
+use crate::fe::assembly::Csc;
 
-impl WindowRun<'_> {
-    /// Continued decks that can no longer move their probes stop being tracked (probes zero).
-    pub(super) fn settle(&mut self) {
-        let (u, v, a) = (&mut self.u, &mut self.v, &mut self.a);
-        let before = self.continued.len();
-        self.continued.retain(|c| {
-            if c.settled() {
-                for &d in &c.probe_dofs {
-                    (u[d], v[d], a[d]) = (0.0, 0.0, 0.0);
-                }
-                false
-            } else {
-                true
-            }
-        });
-        self.info.decks_settled += before - self.continued.len();
-    }
+/// A block at the tail's far end is dropped (its deck's probes then read zero, counted in
+/// `decks_settled`) once, over at least `DROP_MIN_S` since the last check, no probe of its deck
+/// has moved by more than `HISTORY_DROP_TOL` of its largest magnitude (what its records lose
+/// by reading zero: within the 1e-4 of the histories' tolerance) nor swung beyond its peaks
+/// by more than `basis::DROP_TOL` of them (the smaller of the largest value and minus the least so far,
+/// widened by that), and the cut between it and the next block has carried at most
+/// `DROP_CUT_TOL` of the largest static wheel load. The recent motion stands for the motion to
+/// come (it decays): an estimate, not a bound.
+pub(super) const HISTORY_DROP_TOL: f64 = 5e-5;
+pub(super) const DROP_CUT_TOL: f64 = 1e-5;
+/// The least time (s) over which the recent motion is measured: a few periods of a deck's
+/// first mode (2–10 Hz for 15 to 60 m spans).
+pub(super) const DROP_MIN_S: f64 = 1.0;
 
-    /// The force the cut at DOF `cut` carried into the window when block(s) left.
-    pub(super) fn measure_cut(&mut self, cut: usize) {
-        let r = self.cut_force(cut);
-        self.info.rear_cut_force_ratio = self.info.rear_cut_force_ratio.max(r);
-    }
-
-    /// The force a cut at DOF `cut` would carry into the window (K u + C v + M a of the DOFs
-    /// from the window's rear to the cut, on the window's rows past it), over the largest static
-    /// wheel load.
-    pub(super) fn cut_force(&self, cut: usize) -> f64 {
-        let inf = &self.model.infra;
-        let mut f = vec![0.0; self.hi.saturating_sub(cut)];
-        for (mat, x) in [(&inf.k, &self.u), (&inf.c, &self.v), (&inf.m, &self.a)] {
-            for (j, &xj) in x.iter().enumerate().take(cut).skip(self.lo) {
-                for p in mat.col_ptr[j]..mat.col_ptr[j + 1] {
-                    let r = mat.row_idx[p];
-                    if r >= cut && r < self.hi {
-                        f[r - cut] += mat.val[p] * xj;
-                    }
-                }
+/// The rows of the block s..e coupled by K, M or C to a DOF outside it (block numbering).
+fn boundary(mats: [&Csc; 3], s: usize, e: usize) -> Vec<usize> {
+    let mut b: Vec<usize> = Vec::new();
+    for mat in mats {
+        for j in s..e {
+            if (mat.col_ptr[j]..mat.col_ptr[j + 1]).any(|p| mat.row_idx[p] < s || mat.row_idx[p] >= e) {
+                b.push(j - s);
             }
         }
-        f.iter().fold(0.0f64, |p, x| p.max(x.abs())) / self.max_wheel_load
     }
+    b.sort_unstable();
+    b.dedup();
+    b
+}
 
-    /// Block b's deck in its modes, with its probes: (mode set, projection, probe DOFs, their
-    /// rows in the block, the probes); None for a block without a deck or probes.
-    #[allow(clippy::type_complexity)]
-    pub(super) fn project(
-        &mut self,
-        b: usize,
-    ) -> Result<Option<(usize, Projection, Vec<usize>, Vec<usize>, Vec<Probe>)>> {
-        let (s, e) = (self.blocks.start[b], self.blocks.start[b + 1]);
-        let Some(dk) = self.blocks.deck[b].filter(|&dk| !self.probes[dk].funcs.is_empty()) else { return Ok(None) };
-        let (k, m, c, lr, sig) = restricted(self.model, s, e)?;
-        let idx = self.modes.index_or(sig, || ModeSet::new(&m, &k, &c, &lr))?;
-        let dp = &self.probes[dk];
-        let mut dofs: Vec<usize> = dp.funcs.iter().flat_map(|(f, _)| f.iter().map(|&(d, _)| d)).collect();
-        dofs.sort_unstable();
-        dofs.dedup();
-        let rows: Vec<usize> = dofs.iter().map(|&d| d - s).collect();
-        let probes: Vec<Probe> = dp
-            .funcs
-            .iter()
-            .zip(&dp.scale)
-            .zip(&dp.ext)
-            .map(|(((f, moving), sc), e)| Probe {
-                terms: f.iter().map(|&(d, c)| (dofs.binary_search(&d).expect("a probe DOF"), c)).collect(),
-                moving: *moving,
-                scale: *sc,
-                headroom: [e[1].min(-e[0]).max(0.0), e[3].min(-e[2]).max(0.0)],
-            })
-            .collect();
-        let pr = Projection::new(self.modes.get(idx), &self.u[s..e], &self.v[s..e], &rows, &probes);
-        Ok(Some((idx, pr, dofs, rows, probes)))
-    }
-
-    /// Whether block b's present motion reaches no probe of its deck by more than
-    /// `DEPART_TOL` of that probe's largest magnitude so far (a block without probes: yes).
-    pub(super) fn quiet(&mut self, b: usize) -> Result<bool> {
-        let quiet = self.project(b)?.is_none_or(|(_, pr, ..)| pr.total_reach() <= DEPART_TOL);
-        self.modes.keep_recent(MODE_SETS_KEPT, usize::MAX);
-        Ok(quiet)
-    }
-
-    /// Block b leaves the window: its deck (if any, and if any probe needs it) continues in
-    /// its modes; its DOFs of the global state are zero but for the probes'.
+impl WindowRun<'_> {
+    /// Block b leaves the window into the tail: reduced onto its basis (found by its signature
+    /// or built), its state projected; the change that made at its deck's probes is measured.
     pub(super) fn depart(&mut self, b: usize, x_rear: f64) -> Result<()> {
         let (s, e) = (self.blocks.start[b], self.blocks.start[b + 1]);
         self.behind_seen = self.behind_seen.min(x_rear - self.blocks.x1[b]);
-        let cont = match self.project(b)? {
-            Some((idx, pr, dofs, rows, probes)) => {
-                Continued::start(self.modes.get(idx), &self.nm, pr, dofs, &rows, probes)?
-            }
-            None => None,
-        };
-        self.modes.keep_recent(MODE_SETS_KEPT, usize::MAX);
+        let inf = &self.model.infra;
+        let bnd = boundary([&inf.k, &inf.m, &inf.c], s, e);
+        let (k, m, c, lr, sig) = restricted(self.model, s, e)?;
+        let sig = sig.with(&bnd);
+        let idx = self.bases.index_or(sig, || Reduced::new(&m, &k, &c, &lr, &bnd).map(Rc::new))?;
+        let red = Rc::clone(self.bases.get(idx));
+        self.bases.keep_recent(BASES_KEPT, usize::MAX);
+        let deck = self.blocks.deck[b];
+        let mut dofs: Vec<usize> = deck
+            .map(|dk| self.probes[dk].funcs.iter().flat_map(|(f, _)| f.iter().map(|&(d, _)| d)).collect())
+            .unwrap_or_default();
+        dofs.retain(|&d| d >= s && d < e);
+        dofs.sort_unstable();
+        dofs.dedup();
+        let state = [&self.u[s..e], &self.v[s..e], &self.a[s..e]];
+        let views: Vec<ProbeView> = deck
+            .map(|dk| {
+                let p = &self.probes[dk];
+                let f = p.funcs.iter().zip(&p.scale).zip(&p.ext);
+                f.map(|(((f, moving), sc), x)| ProbeView {
+                    terms: f.iter().filter(|&&(d, _)| d >= s && d < e).map(|&(d, c)| (d - s, c)).collect(),
+                    moving: *moving,
+                    scale: *sc,
+                    headroom: [x[1].min(-x[0]).max(0.0), x[3].min(-x[2]).max(0.0)],
+                })
+                .collect()
+            })
+            .unwrap_or_default();
+        let (modes, lost) = self.tail.join(b, s, red, state, (dofs.clone(), views), JOIN_SHARE * TAIL_MODE_TOL);
+        self.info.max_modes_kept = self.info.max_modes_kept.max(modes);
+        if deck.is_some() {
+            // The displacement and rate lost at the probes; the acceleration once made consistent
+            // (`tail_changes`, at the rebuild that follows).
+            self.info.tail_projection_error =
+                self.info.tail_projection_error.max(self.probe_change(b, &dofs, &lost[0], 0));
+            self.info.tail_projection_error =
+                self.info.tail_projection_error.max(self.probe_change(b, &dofs, &lost[1], 1));
+            self.info.decks_continued += 1;
+        }
         for i in s..e {
             (self.u[i], self.v[i], self.a[i]) = (0.0, 0.0, 0.0);
         }
-        if let Some(c) = cont {
-            c.write(&mut self.u, &mut self.v, &mut self.a);
-            self.info.decks_continued += 1;
-            self.info.max_modes_kept = self.info.max_modes_kept.max(c.modes_kept);
-            self.continued.push(c);
-            self.info.max_continued = self.info.max_continued.max(self.continued.len());
-        }
+        self.info.max_continued = self.info.max_continued.max(self.tail.blocks.len());
         Ok(())
+    }
+
+    /// The largest change `x` (at the probe DOFs `dofs` of block b's deck) makes at a probe of
+    /// that deck: its value (`which` = 0), rate (1) or acceleration (2), over the probe's scale.
+    pub(super) fn probe_change(&self, b: usize, dofs: &[usize], x: &[f64], which: usize) -> f64 {
+        let Some(dk) = self.blocks.deck[b] else { return 0.0 };
+        let p = &self.probes[dk];
+        let mut worst = 0.0f64;
+        for ((f, moving), sc) in p.funcs.iter().zip(&p.scale) {
+            if which > 0 && !*moving {
+                continue;
+            }
+            let v: f64 = f.iter().filter_map(|&(d, c)| dofs.binary_search(&d).ok().map(|i| c * x[i])).sum();
+            worst = worst.max(v.abs() / sc[which].max(f64::MIN_POSITIVE));
+        }
+        worst
+    }
+
+    /// The acceleration changes at the probes of tail blocks made consistent since the last call,
+    /// into `tail_projection_error`.
+    pub(super) fn tail_changes(&mut self) {
+        for (b, change) in self.tail.take_changes() {
+            let dofs = self.tail.probe_dofs_of(b).map(|d| d.to_vec()).unwrap_or_default();
+            let e = self.probe_change(b, &dofs, &change, 2);
+            self.info.tail_projection_error = self.info.tail_projection_error.max(e);
+        }
+    }
+
+    /// At a jump: the block at the tail's far end is dropped if quiet over the time since the
+    /// last check (at least `DROP_MIN_S`); the recent measures start again.
+    pub(super) fn drop_quiet(&mut self, t: f64) {
+        if t - self.checked_t < DROP_MIN_S {
+            return;
+        }
+        if let Some(far) = self.tail.blocks.first() {
+            let probes_quiet = self.blocks.deck[far.block].is_none_or(|dk| {
+                let p = &self.probes[dk];
+                p.funcs.iter().zip(&p.scale).zip(&p.ext).zip(&p.recent).all(|((((_, moving), s), e), r)| {
+                    let head = [e[1].min(-e[0]).max(0.0), e[3].min(-e[2]).max(0.0)];
+                    let ok0 = r[0] <= HISTORY_DROP_TOL * s[0] && r[0] <= head[0] + DROP_TOL * s[0];
+                    let ok_rate = r[1] <= HISTORY_DROP_TOL * s[1];
+                    let ok_acc = r[2] <= HISTORY_DROP_TOL * s[2] && r[2] <= head[1] + DROP_TOL * s[2];
+                    ok0 && (!*moving || (ok_rate && ok_acc))
+                })
+            });
+            let cut = self.far_cut_recent / self.max_wheel_load;
+            if probes_quiet && cut <= DROP_CUT_TOL {
+                let j = self.tail.drop_far();
+                for &d in &j.probe_dofs {
+                    (self.u[d], self.v[d], self.a[d]) = (0.0, 0.0, 0.0);
+                }
+                if self.blocks.deck[j.block].is_some() {
+                    self.info.decks_settled += 1;
+                }
+                self.info.rear_cut_force_ratio = self.info.rear_cut_force_ratio.max(cut);
+            }
+        }
+        self.info.modes_pruned += self.tail.prune(TAIL_MODE_TOL);
+        self.checked_t = t;
+        self.far_cut_recent = 0.0;
+        for p in self.probes.iter_mut() {
+            p.recent.iter_mut().for_each(|r| *r = [0.0; 3]);
+        }
     }
 }

@@ -1,0 +1,210 @@
+//! A block's Craig–Bampton basis for the reduced tail (tail.rs): its boundary DOFs (coupled by
+//! K, C or M to another block) physical, its interior by the static constraint modes
+//! Ψ = −K_II⁻¹ K_IB and every fixed-interface mode Φ (the modes of M_II, K_II); u = T y,
+//! T = [[I, 0], [Ψ, Φ]], y = [u_B; η], the reduced matrices Tᵀ M T, Tᵀ C T, Tᵀ K T (dense,
+//! cached by the block's signature: a line of identical spans computes one basis); and which
+//! modes a block can leave out (`leave_out`, by their reach at its deck's probes).
+use nalgebra::DMatrix;
+
+use crate::error::{Result, TtbiError};
+use crate::fe::assembly::Csc;
+use crate::fe::low_rank::LowRank;
+
+/// A tail block leaves out the fixed-interface modes of least reach at its deck's probes while
+/// their reach summed (at joining and at every later pruning, `Tail::prune`) stays within this
+/// fraction of every probe's peak. Measured on 12 × 30 m (dt 2 ms), worst history over its peak
+/// against the full model: 3e-3 → 1.7e-4 (324 tail coordinates), 1e-3 → 1.7e-5 (784), 2e-4 →
+/// 7e-6 (1 597), 1e-5 → 3.8e-6 (2 690); keeping the modes up to a frequency instead (60 or
+/// 150 Hz, 314 or 1 331 coordinates) → 1.6e-4 either way: what matters is above 150 Hz.
+pub(super) const TAIL_MODE_TOL: f64 = 1e-3;
+/// ... but at a probe whose present motion (its modes' reach summed) could still reach its
+/// peaks (beyond the smaller of its largest value and minus its least so far, widened by this
+/// fraction of its peak), only this fraction: the tail must not move the every-step extremes
+/// by more than 1e-6 (measured without it: 1.7e-6 of a deck's peak acceleration on the 3-span
+/// continuous unit). The same tolerance drops a block at the far end (rear.rs).
+pub(super) const DROP_TOL: f64 = 1e-6;
+/// When a block joins the tail, next to the window, it leaves out only a hundredth of the budget
+/// (`TAIL_MODE_TOL`), the rest as its motion decays (`Tail::prune`): what it leaves out disturbs
+/// the deck ahead of it, still in the window under the train, through the rail. Measured: a
+/// budget of 1e-3 at joining moved the 3-span continuous unit's peak acceleration by 1.7e-6
+/// (over the 1e-6 of the extremes; 4.0e-7 at a tenth); a tenth left 1.7e-4 in a deck's
+/// acceleration history on 20/25/30 m spans (7.5e-5 at a hundredth, 869 tail coordinates
+/// against 843).
+pub(super) const JOIN_SHARE: f64 = 0.01;
+
+/// A block's Craig–Bampton basis and its reduced matrices.
+pub(super) struct Reduced {
+    /// Boundary rows of the block (in block numbering), sorted.
+    pub(super) bnd: Vec<usize>,
+    /// u = T y (block DOFs × (boundary + modes)).
+    pub(super) t: DMatrix<f64>,
+    /// y = P u: boundary values and η = Φᵀ M_II (u_I − Ψ u_B).
+    pub(super) p: DMatrix<f64>,
+    pub(super) m: DMatrix<f64>,
+    pub(super) c: DMatrix<f64>,
+    pub(super) k: DMatrix<f64>,
+    /// ω (rad/s) of every fixed-interface mode, ascending (coordinate nb + j).
+    omega: Vec<f64>,
+}
+
+/// A probe of a block's deck for the choice of modes: (block row, coefficient) terms, whether
+/// its rate and acceleration are read too, and its largest magnitudes so far (value, rate,
+/// acceleration).
+pub(super) struct ProbeView {
+    pub(super) terms: Vec<(usize, f64)>,
+    pub(super) moving: bool,
+    pub(super) scale: [f64; 3],
+    /// How far its value and acceleration may swing either way without making a new extreme
+    /// (the smaller of the largest and minus the least so far).
+    pub(super) headroom: [f64; 2],
+}
+
+pub(super) fn dense(c: &Csc) -> DMatrix<f64> {
+    let mut a = DMatrix::zeros(c.n, c.n);
+    for j in 0..c.n {
+        for p in c.col_ptr[j]..c.col_ptr[j + 1] {
+            a[(c.row_idx[p], j)] += c.val[p];
+        }
+    }
+    a
+}
+
+fn sub(a: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), cols.len(), |i, j| a[(rows[i], cols[j])])
+}
+
+impl Reduced {
+    /// The basis of a block with matrices (m, k, c + lr) and boundary rows `bnd`: every
+    /// fixed-interface mode (dense: a block is a few hundred DOFs; once per kind of block).
+    pub(super) fn new(m: &Csc, k: &Csc, c: &Csc, lr: &LowRank, bnd: &[usize]) -> Result<Reduced> {
+        let n = m.n;
+        let (md, kd) = (dense(m), dense(k));
+        let mut cd = dense(c);
+        for t in &lr.terms {
+            for (&i, &ui) in t.dofs.iter().zip(&t.u) {
+                for (&j, &uj) in t.dofs.iter().zip(&t.u) {
+                    cd[(i, j)] += t.d * ui * uj;
+                }
+            }
+        }
+        let inner: Vec<usize> = (0..n).filter(|i| bnd.binary_search(i).is_err()).collect();
+        let nb = bnd.len();
+        let bad = |what: &str| TtbiError::Factorization(format!("moving window's tail: a block's {what}"));
+        let k_ii = sub(&kd, &inner, &inner);
+        let psi = -k_ii
+            .clone()
+            .cholesky()
+            .ok_or_else(|| bad("interior stiffness is not positive definite"))?
+            .solve(&sub(&kd, &inner, bnd));
+        let m_ii = sub(&md, &inner, &inner);
+        let l = m_ii.clone().cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
+        let x = l.solve_lower_triangular(&k_ii).ok_or_else(|| bad("mass factor is singular"))?;
+        let mut a = l.solve_lower_triangular(&x.transpose()).ok_or_else(|| bad("mass factor is singular"))?;
+        a = (&a + a.transpose()) * 0.5;
+        let eig = nalgebra::SymmetricEigen::new(a);
+        let mut kept: Vec<usize> = (0..inner.len()).collect();
+        kept.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+        let y = DMatrix::from_fn(inner.len(), kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
+        let phi = l.transpose().solve_upper_triangular(&y).ok_or_else(|| bad("mass factor is singular"))?;
+        let r = kept.len();
+        let mut t = DMatrix::zeros(n, nb + r);
+        for (i, &b) in bnd.iter().enumerate() {
+            t[(b, i)] = 1.0;
+        }
+        for (a, &ia) in inner.iter().enumerate() {
+            for i in 0..nb {
+                t[(ia, i)] = psi[(a, i)];
+            }
+            for j in 0..r {
+                t[(ia, nb + j)] = phi[(a, j)];
+            }
+        }
+        // P: Φᵀ M_II = (L Y)ᵀ (Φ = L⁻ᵀ Y, Y orthonormal).
+        let pm = (&l * &y).transpose();
+        let pmpsi = &pm * &psi;
+        let mut p = DMatrix::zeros(nb + r, n);
+        for (i, &b) in bnd.iter().enumerate() {
+            p[(i, b)] = 1.0;
+        }
+        for j in 0..r {
+            for (a, &ia) in inner.iter().enumerate() {
+                p[(nb + j, ia)] = pm[(j, a)];
+            }
+            for (i, &b) in bnd.iter().enumerate() {
+                p[(nb + j, b)] = -pmpsi[(j, i)];
+            }
+        }
+        let red = |x: &DMatrix<f64>| {
+            let y = t.transpose() * x * &t;
+            (&y + y.transpose()) * 0.5
+        };
+        let (m, c, k) = (red(&md), red(&cd), red(&kd));
+        let omega = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+        Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega })
+    }
+
+    pub(super) fn size(&self) -> usize {
+        self.t.ncols()
+    }
+
+    /// The reach of coordinate c (a mode, nb + j) with state (η, η̇, η̈) at every probe: its
+    /// amplitude A = √(η² + (η̇/ω)²) there, |G| A, and for a moving probe its rate |G| max(ω A,
+    /// |η̇|) and acceleration |G| max(ω² A, |η̈|), each over the probe's scale.
+    pub(super) fn reach(&self, c: usize, y: [f64; 3], probes: &[ProbeView]) -> Vec<[f64; 3]> {
+        let w = self.omega[c - self.bnd.len()];
+        let [q, qd, qdd] = y;
+        let amp = if w > 0.0 { (q * q + (qd / w).powi(2)).sqrt() } else { q.abs() + qd.abs() };
+        let tiny = f64::MIN_POSITIVE;
+        probes
+            .iter()
+            .map(|p| {
+                let g = p.terms.iter().map(|&(r, k)| k * self.t[(r, c)]).sum::<f64>().abs();
+                let mut r = [g * amp / p.scale[0].max(tiny), 0.0, 0.0];
+                if p.moving {
+                    r[1] = g * (w * amp).max(qd.abs()) / p.scale[1].max(tiny);
+                    r[2] = g * (w * w * amp).max(qdd.abs()) / p.scale[2].max(tiny);
+                }
+                r
+            })
+            .collect()
+    }
+}
+
+/// Of the modes `cand` (coordinate, reach at every probe), those of least reach that can be
+/// left out while the reach left out (the largest of value, rate, acceleration), summed with
+/// `left` (what was left out before), stays within every probe's budget: `tol`, or `DROP_TOL`
+/// where the modes' reach summed could still reach the probe's peaks; `left` grows by them.
+pub(super) fn leave_out(
+    mut cand: Vec<(usize, Vec<[f64; 3]>)>,
+    views: &[ProbeView],
+    left: &mut [f64],
+    tol: f64,
+) -> Vec<usize> {
+    let budget: Vec<f64> = views
+        .iter()
+        .enumerate()
+        .map(|(p, v)| {
+            let (sv, sa) = cand.iter().fold((0.0, 0.0), |(a, b), (_, r)| (a + r[p][0], b + r[p][2]));
+            let tiny = f64::MIN_POSITIVE;
+            let calm = sv <= v.headroom[0] / v.scale[0].max(tiny) + DROP_TOL
+                && (!v.moving || sa <= v.headroom[1] / v.scale[2].max(tiny) + DROP_TOL);
+            if calm {
+                tol
+            } else {
+                DROP_TOL.min(tol)
+            }
+        })
+        .collect();
+    let worst = |r: &[f64; 3]| r[0].max(r[1]).max(r[2]);
+    let top = |r: &[[f64; 3]]| r.iter().map(worst).fold(0.0f64, f64::max);
+    cand.sort_by(|a, b| top(&a.1).total_cmp(&top(&b.1)));
+    let mut out = Vec::new();
+    for (c, r) in cand {
+        if !left.iter().zip(&r).zip(&budget).all(|((l, x), b)| l + worst(x) <= *b) {
+            break;
+        }
+        left.iter_mut().zip(&r).for_each(|(l, x)| *l += worst(x));
+        out.push(c);
+    }
+    out
+}

@@ -1,0 +1,108 @@
+//! The coupled reduced tail (tail.rs) against the same Newmark recurrence written out densely
+//! over the whole system (typed here): a chain of 30 DOFs (masses coupled by springs, dampers
+//! and consistent-mass terms, damping not proportional) cut into two tail blocks and a window.
+//! With every mode of the blocks kept, window + tail is one linear recurrence in another basis,
+//! stepped by block elimination (the tail condensed onto the window's rows coupled to it, the
+//! window's factor updated by that Schur complement): equal to rounding.
+use nalgebra::{DMatrix, DVector};
+
+use super::basis::{ProbeView, Reduced};
+use super::blocks::restrict;
+use super::tail::Tail;
+use crate::fe::assembly::Csc;
+use crate::fe::low_rank::{EffectiveFactor, LowRank};
+use crate::fe::newmark::{Newmark, NewmarkRhs, Predictors, StateMut};
+use std::rc::Rc;
+
+fn chain(n: usize) -> (Csc, Csc, Csc) {
+    let (mut tm, mut tk, mut tc) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        tm.push((i, i, 2.0 + 0.1 * (i % 4) as f64));
+        tk.push((i, i, 1.0e3 * (1.0 + (i % 3) as f64)));
+        tc.push((i, i, 0.3 + 0.2 * (i % 2) as f64));
+        if i + 1 < n {
+            // A consistent-mass term (positive off-diagonal), a spring and a damper between i and i + 1.
+            for (t, v, off) in [(&mut tm, 0.3, 0.3), (&mut tk, 6.0e3, -6.0e3), (&mut tc, 0.5, -0.5)] {
+                t.extend([(i, i, v), (i + 1, i + 1, v), (i, i + 1, off), (i + 1, i, off)]);
+            }
+        }
+    }
+    (Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tk), Csc::from_triplets(n, &tc))
+}
+
+fn dense(c: &Csc) -> DMatrix<f64> {
+    let mut a = DMatrix::zeros(c.n, c.n);
+    for (i, j, v) in c.triplets() {
+        a[(i, j)] += v;
+    }
+    a
+}
+
+#[test]
+fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
+    let n = 30;
+    let (m, k, c) = chain(n);
+    let nm = Newmark::new(2e-3, 0.25, 0.5);
+    let (lo, hi) = (20, 30);
+    let u0: Vec<f64> = (0..n).map(|i| 1e-3 * ((i as f64) * 0.7).sin()).collect();
+    let v0: Vec<f64> = (0..n).map(|i| 1e-2 * ((i as f64) * 1.3).cos()).collect();
+    // Reference: the whole system, dense.
+    let (md, kd, cd) = (dense(&m), dense(&k), dense(&c));
+    let kh_inv = (&kd + &md * nm.a0 + &cd * nm.a1).try_inverse().unwrap();
+    let (mut u, mut v) = (DVector::from_vec(u0.clone()), DVector::from_vec(v0.clone()));
+    let mut a = md.clone().lu().solve(&(-(&cd * &v) - &kd * &u)).unwrap();
+
+    // Window + tail: blocks 0..10 and 10..20 in the tail (every DOF a probe, tiny scales: every
+    // mode kept), 20..30 the window.
+    let (mut ug, mut vg, mut ag) = (u0.clone(), v0.clone(), a.iter().copied().collect::<Vec<f64>>());
+    let mut tail = Tail::default();
+    for (s, e, bnd) in [(0usize, 10usize, vec![9usize]), (10, 20, vec![0, 9])] {
+        let (kb, mb, cb) = (restrict(&k, s, e), restrict(&m, s, e), restrict(&c, s, e));
+        let red = Rc::new(Reduced::new(&mb, &kb, &cb, &LowRank::default(), &bnd).unwrap());
+        let views: Vec<ProbeView> = (0..e - s)
+            .map(|i| ProbeView { terms: vec![(i, 1.0)], moving: true, scale: [1e-300; 3], headroom: [0.0; 2] })
+            .collect();
+        let state = [&ug[s..e], &vg[s..e], &ag[s..e]];
+        let (modes, _) = tail.join(s, s, red, state, ((s..e).collect(), views), 0.0);
+        assert_eq!(modes, e - s - bnd.len(), "every fixed-interface mode kept");
+    }
+    let update = tail.rebuild([&k, &m, &c], &nm, lo, hi, [&ug, &vg, &ag]).unwrap();
+    assert!(!update.is_empty());
+    let (kw, mw, cw) = (restrict(&k, lo, hi), restrict(&m, lo, hi), restrict(&c, lo, hi));
+    let mut t = kw.triplets();
+    t.extend(mw.triplets().into_iter().map(|(i, j, x)| (i, j, nm.a0 * x)));
+    t.extend(cw.triplets().into_iter().map(|(i, j, x)| (i, j, nm.a1 * x)));
+    let mut fact = EffectiveFactor::new(hi - lo, &t, &LowRank::default(), nm.a1, "test").unwrap();
+    fact.set_update(&update, "test").unwrap();
+    let op = NewmarkRhs::new(&mw, &cw);
+    let mut q = Predictors::default();
+    q.set(&nm, &ug[lo..hi], &vg[lo..hi], &ag[lo..hi]);
+    let mut rhs = vec![0.0; hi - lo];
+    let (mut worst_u, mut worst_a, mut peak_u, mut peak_a) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..2000 {
+        let q1 = &u * nm.a0 + &v * nm.a2 + &a * nm.a3;
+        let q2 = &u * nm.a1 + &v * nm.a4 + &a * nm.a5;
+        let un = &kh_inv * (&md * q1 + &cd * q2);
+        let an = (&un - &u) * nm.a0 - &v * nm.a2 - &a * nm.a3;
+        v += (&a * (1.0 - nm.gamma) + &an * nm.gamma) * nm.dt;
+        (u, a) = (un, an);
+
+        op.gather_predictors(&q, 1, &mut rhs);
+        tail.condense(&q, &mut rhs);
+        fact.solve_in_place(&mut rhs);
+        assert!(tail.advance(&nm, &rhs, &mut ug, &mut vg, &mut ag));
+        let st = StateMut { u: &mut ug[lo..hi], v: &mut vg[lo..hi], a: &mut ag[lo..hi] };
+        assert!(op.update_and_predict(&nm, &rhs, st, &mut q));
+        for i in 0..n {
+            worst_u = worst_u.max((ug[i] - u[i]).abs());
+            worst_a = worst_a.max((ag[i] - a[i]).abs());
+            peak_u = peak_u.max(u[i].abs());
+            peak_a = peak_a.max(a[i].abs());
+        }
+    }
+    // One linear recurrence in two bases: equal to rounding over 2 000 steps.
+    assert!(
+        worst_u <= 1e-9 * peak_u && worst_a <= 1e-9 * peak_a,
+        "{worst_u:e} of {peak_u:e}, {worst_a:e} of {peak_a:e}"
+    );
+}
