@@ -111,11 +111,11 @@ pub fn assemble(spec: &ModelSpec, lay: &Layout, deck: &Deck) -> Result<Infrastru
 
 /// The two lowest circular frequencies (rad/s) of deck `d` with mass per length `mu` (kg/m).
 fn first_two(deck: &Deck, d: usize, mu: f64) -> Result<(f64, f64)> {
-    let m = deck.modes_with(d, mu, 2)?;
-    if m.omega.len() < 2 {
+    let w = deck.omegas_with(d, mu, 2)?;
+    if w.len() < 2 {
         return Err(crate::error::TtbiError::Factorization("deck has fewer than two vibration modes".into()));
     }
-    Ok((m.omega[0], m.omega[1]))
+    Ok((w[0], w[1]))
 }
 
 pub fn assemble_parts(spec: &ModelSpec, lay: &Layout, deck: &Deck, parts: Parts) -> Result<Infrastructure> {

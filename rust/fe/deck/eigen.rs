@@ -138,6 +138,43 @@ pub fn count_at_most(b: Beam<'_>, mu: f64, omega: f64) -> Result<usize> {
 // 198 of 200 values (the first by 2e-8 relative), which would move the decks' Rayleigh damping
 // and so every result; one crate per kind of problem, no result moved.
 pub fn dense_modes(b: Beam<'_>, mu: f64) -> Result<Modes> {
+    let (a, linv, idx) = standard_form(b, mu)?;
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    if eig.eigenvalues[order[0]] <= 1e-9 {
+        return Err(mechanism());
+    }
+    let omega: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].sqrt()).collect();
+    let y = DMatrix::from_fn(idx.len(), idx.len(), |r, c| eig.eigenvectors[(r, order[c])]);
+    let shapes = linv.transpose() * y;
+    let phi = (0..idx.len()).map(|j| shapes.column(j).iter().copied().collect()).collect();
+    Ok(Modes { omega, phi, free: idx, complete: true })
+}
+
+/// The circular frequencies (rad/s, ascending) of at least the `n` lowest modes, without the
+/// shapes: for a dense deck every frequency from the eigenvalues alone of `dense_modes`'s
+/// standard form (the same bits as its frequencies: nalgebra's eigenvalues without the
+/// eigenvectors are the full decomposition's, tested), for a larger one `modes`'s.
+pub fn omegas(b: Beam<'_>, mu: f64, n: usize) -> Result<Vec<f64>> {
+    if b.free_dofs().len() > DENSE_MAX_DOFS {
+        return Ok(modes(b, mu, n)?.omega);
+    }
+    let (a, _, _) = standard_form(b, mu)?;
+    let mut lambda: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
+    lambda.sort_by(|x, y| x.total_cmp(y));
+    if lambda[0] <= 1e-9 {
+        return Err(mechanism());
+    }
+    Ok(lambda.iter().map(|l| l.sqrt()).collect())
+}
+
+fn mechanism() -> TtbiError {
+    TtbiError::Factorization("deck stiffness not positive definite (a mechanism)".into())
+}
+
+/// The dense standard form A = L⁻¹ K L⁻ᵀ (symmetrized), L⁻¹ and the free DOFs.
+fn standard_form(b: Beam<'_>, mu: f64) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<usize>)> {
     let (kr, mr, idx) = b.dense_matrices(mu);
     let chol =
         mr.cholesky().ok_or_else(|| TtbiError::Factorization("deck mass matrix not positive definite".into()))?;
@@ -145,17 +182,7 @@ pub fn dense_modes(b: Beam<'_>, mu: f64) -> Result<Modes> {
     let linv = l.clone().try_inverse().ok_or_else(|| TtbiError::Factorization("deck mass factor singular".into()))?;
     let a = &linv * &kr * linv.transpose();
     let a = (&a + a.transpose()) * 0.5;
-    let eig = nalgebra::SymmetricEigen::new(a);
-    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    if eig.eigenvalues[order[0]] <= 1e-9 {
-        return Err(TtbiError::Factorization("deck stiffness not positive definite (a mechanism)".into()));
-    }
-    let omega: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].sqrt()).collect();
-    let y = DMatrix::from_fn(idx.len(), idx.len(), |r, c| eig.eigenvectors[(r, order[c])]);
-    let shapes = linv.transpose() * y;
-    let phi = (0..idx.len()).map(|j| shapes.column(j).iter().copied().collect()).collect();
-    Ok(Modes { omega, phi, free: idx, complete: true })
+    Ok((a, linv, idx))
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -169,7 +196,7 @@ pub fn lanczos(k: &Band, m: &Band, n_want: usize) -> Result<(Vec<f64>, Vec<Vec<f
     let n = k.n();
     let fac = k.ldlt()?;
     if !fac.positive_definite() {
-        return Err(TtbiError::Factorization("deck stiffness not positive definite (a mechanism)".into()));
+        return Err(mechanism());
     }
     // A deterministic start with every mode in it (a linear congruential sequence).
     let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
@@ -276,14 +303,10 @@ mod tests {
             let e = ((j + 1) as f64 * std::f64::consts::PI / l).powi(2) * c;
             assert!((w - e).abs() < 1e-6 * e, "{w} vs {e}");
         }
-        // The eigenvalues alone of the same standard form are the full decomposition's bit for bit.
-        let (kr, mr, _) = b.dense_matrices(mu);
-        let lo = mr.cholesky().unwrap().l();
-        let linv = lo.clone().try_inverse().unwrap();
-        let a = &linv * kr * linv.transpose();
-        let a = (&a + a.transpose()) * 0.5;
-        let mut only: Vec<f64> = a.symmetric_eigenvalues().iter().map(|l| l.sqrt()).collect();
-        only.sort_by(|x, y| x.total_cmp(y));
+        // The eigenvalues alone of the same standard form (`omegas`) are the full
+        // decomposition's bit for bit.
+        let only = omegas(b, mu, 2).unwrap();
+        assert_eq!(only.len(), md.omega.len());
         assert!(only.iter().zip(&md.omega).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 

@@ -179,7 +179,7 @@ mod tests {
             0.01,
             0.0,
         );
-        Deck { beams: vec![beam], track: spec.track, cache: Default::default() }
+        Deck { beams: vec![beam], track: spec.track, cache: Default::default(), omegas: Default::default() }
     }
 
     #[test]

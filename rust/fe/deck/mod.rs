@@ -158,8 +158,13 @@ pub fn section_functionals(
 pub struct Deck {
     pub beams: Vec<DeckBeam>,
     track: TrackSpec,
-    cache: Mutex<HashMap<(usize, u64), Arc<Modes>>>,
+    cache: PerMass<Modes>,
+    /// Frequencies computed without the shapes (`omegas_with`), per (deck, mass).
+    omegas: PerMass<Vec<f64>>,
 }
+
+/// What a deck keeps per (deck, bits of the mass per length).
+type PerMass<T> = Mutex<HashMap<(usize, u64), Arc<T>>>;
 
 impl Deck {
     /// The deck of `spec` (its bridge, track, recorded sections; the vehicles and the solver are
@@ -197,7 +202,12 @@ impl Deck {
             });
         }
         BUILDS.fetch_add(1, Ordering::Relaxed);
-        Ok(Deck { beams, track: spec.track.clone(), cache: Mutex::new(HashMap::new()) })
+        Ok(Deck {
+            beams,
+            track: spec.track.clone(),
+            cache: Mutex::new(HashMap::new()),
+            omegas: Mutex::new(HashMap::new()),
+        })
     }
 
     /// The mass per length on deck `d` by component (kg/m): "girder", "rail", "sleeper" and
@@ -241,6 +251,26 @@ impl Deck {
         Ok(m)
     }
 
+    /// At least the `n` lowest circular frequencies (rad/s, ascending) of deck `d` with mass per
+    /// length `mu` (kg/m), the same values as `modes_with`'s: its modes' when they are kept,
+    /// else computed without the shapes (`eigen::omegas`) and kept.
+    pub fn omegas_with(&self, d: usize, mu: f64, n: usize) -> Result<Arc<Vec<f64>>> {
+        let key = (d, mu.to_bits());
+        if let Some(m) = self.cache.lock().unwrap().get(&key) {
+            if m.complete || m.omega.len() >= n {
+                return Ok(Arc::new(m.omega.clone()));
+            }
+        }
+        if let Some(w) = self.omegas.lock().unwrap().get(&key) {
+            if w.len() >= n {
+                return Ok(w.clone());
+            }
+        }
+        let w = Arc::new(eigen::omegas(self.beams[d].beam(), mu, n)?);
+        self.omegas.lock().unwrap().insert(key, w.clone());
+        Ok(w)
+    }
+
     /// The modes of deck `d` with `mass`.
     pub fn modes(&self, d: usize, mass: Mass, n: usize) -> Result<Arc<Modes>> {
         self.modes_with(d, self.mass_per_length(d, mass), n)
@@ -248,8 +278,8 @@ impl Deck {
 
     /// The `n` lowest frequencies (Hz, ascending) of deck `d` with `mass` (fewer if it has fewer).
     pub fn frequencies_hz(&self, d: usize, mass: Mass, n: usize) -> Result<Vec<f64>> {
-        let m = self.modes(d, mass, n)?;
-        Ok(m.omega.iter().take(n).map(|w| w / (2.0 * std::f64::consts::PI)).collect())
+        let w = self.omegas_with(d, self.mass_per_length(d, mass), n)?;
+        Ok(w.iter().take(n).map(|w| w / (2.0 * std::f64::consts::PI)).collect())
     }
 
     /// Every mode of deck `d` with mass per length `mu` up to `omega_max` (rad/s) and `extra`
