@@ -20,8 +20,25 @@ pub struct Csc {
 
 impl Csc {
     pub fn from_triplets(n: usize, t: &[(usize, usize, f64)]) -> Csc {
-        let mut t: Vec<(usize, usize, f64)> = t.to_vec();
-        t.sort_by_key(|a| (a.1, a.0));
+        // In the order of a stable sort by (column, row), so that duplicates add in the input's
+        // order: bucketed by column (stably), then each column stably by row.
+        let mut start = vec![0usize; n + 1];
+        for a in t {
+            start[a.1 + 1] += 1;
+        }
+        for j in 0..n {
+            start[j + 1] += start[j];
+        }
+        let mut next = start.clone();
+        let mut sorted = vec![(0usize, 0usize, 0.0f64); t.len()];
+        for &a in t {
+            sorted[next[a.1]] = a;
+            next[a.1] += 1;
+        }
+        for j in 0..n {
+            sorted[start[j]..start[j + 1]].sort_by_key(|a| a.0);
+        }
+        let t = sorted;
         let mut col_ptr = vec![0usize; n + 1];
         let mut row_idx = Vec::with_capacity(t.len());
         let mut val: Vec<f64> = Vec::with_capacity(t.len());
@@ -277,5 +294,36 @@ mod tests {
             assert!(((a / w + b * w) / 2.0 - 0.02).abs() < 1e-12);
         }
         assert_eq!(rayleigh(0.0, w1, w2), (0.0, 0.0));
+    }
+
+    #[test]
+    fn triplets_add_in_the_order_of_a_stable_sort() {
+        // Duplicates of very different magnitudes (sums that depend on the order of addition):
+        // the values the stable sort by (column, row) gives, bit for bit, and the same pattern.
+        let n = 7;
+        let mut seed: u64 = 7;
+        let t: Vec<(usize, usize, f64)> = (0..400)
+            .map(|_| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let (i, j) = ((seed >> 33) as usize % n, (seed >> 40) as usize % n);
+                (i, j, ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 17) as i32 - 8))
+            })
+            .collect();
+        let mut r = t.clone();
+        r.sort_by_key(|a| (a.1, a.0));
+        let (mut rows, mut vals, mut last) = (Vec::new(), Vec::<f64>::new(), None);
+        for &(i, j, v) in &r {
+            if last == Some((i, j)) {
+                *vals.last_mut().unwrap() += v;
+            } else {
+                rows.push(i);
+                vals.push(v);
+                last = Some((i, j));
+            }
+        }
+        let a = Csc::from_triplets(n, &t);
+        assert_eq!(a.row_idx, rows);
+        assert!(a.val.iter().zip(&vals).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert_eq!(a.col_ptr[n], vals.len());
     }
 }
