@@ -196,5 +196,6 @@ def test_ttbi_run_says_whether_it_ran_the_moving_window(tmp_path, capsys):
     assert re.search(r"^\s+model\s+full model$", capsys.readouterr().out, re.M)
     ten = ["--set", "bridge.spans_m=[" + ", ".join(["30.0"] * 10) + "]"]
     assert cli.main(["run", "--out", str(tmp_path / "ten"), *FAST, *quick, *ten]) == 0
-    assert re.search(r"^\s+model\s+moving window, >= 6\d m ahead, no deck left it, estimated error \d\.\de-\d\d ",
+    assert re.search(r"^\s+model\s+moving window, >= 6\d m ahead, \d+ decks left it >= 30 m behind into its reduced tail, "
+                     r"estimated error \d\.\de-\d\d ",
                      capsys.readouterr().out, re.M)

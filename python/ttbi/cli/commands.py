@@ -54,7 +54,7 @@ def summary_table(summary: dict, case: Case, window: Optional[dict] = None) -> s
             ("DOFs / steps", f"{summary['n_dof']} / {summary['n_steps']}  (dt {summary['dt_s'] * 1e3:g} ms)"),
             ("wall time", f"{summary['wall_time_s']:.2f} s")]
     if window is not None and window["used"]:
-        behind = (f"{window['decks_continued']} decks left it >= {window['behind_m']:.0f} m behind"
+        behind = (f"{window['decks_continued']} decks left it >= {window['behind_m']:.0f} m behind into its reduced tail"
                   if window.get("decks_continued") else "no deck left it")
         rows.append(("model", f"moving window, >= {window['ahead_m']:.0f} m ahead, {behind}, estimated error "
                               f"{window['estimated_error']:.1e} (solver.window = 'off': the full model)"))
