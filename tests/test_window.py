@@ -130,8 +130,8 @@ def _mixed_spec():
 
 def test_a_continuous_unit_between_simple_spans_agrees_with_the_full_model():
     """A 3-span continuous unit enters the window as one block (a new factor where the window's
-    contents differ: counted): every extreme within 1e-6, every history within 1e-4 of its peak
-    (measured: 1.8e-7 and 9.5e-7)."""
+    contents differ: counted) and leaves it into the tail as one block: every extreme within 1e-6,
+    every history within 1e-4 of its peak (measured: 4.0e-7 and 5.5e-5)."""
     spec = json.dumps(_mixed_spec())
     win = _core.run([_core.Model(spec)], window="auto")[0]
     full = _core.run([_core.Model(spec)], window="off")[0]
@@ -186,7 +186,8 @@ def _window_paths():
 def test_other_paths_auto_engages_on_agree_with_the_full_model(name, case):
     """Each path against an independent run of the full model, the issue's tolerances: every
     summary peak within 1e-6 relative, every history (bridge, contact force, vehicle
-    accelerations) within 1e-4 of its column's peak (measured: peaks <= 7.2e-8, histories <= 1.5e-6)."""
+    accelerations) within 1e-4 of its column's peak (measured: 7.5e-5 in a deck acceleration history
+    on the unequal spans, what the tail's modes left out)."""
     off_solver = ttbi.Solver(**{**{f: getattr(case.solver, f) for f in ("approach_m", "departure_m", "dt_s",
                                                                        "record_every")}, "window": "off"})
     off = ttbi.simulate(ttbi.Case(bridge=case.bridge, train=case.train, irregularity=case.irregularity,
