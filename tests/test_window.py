@@ -145,20 +145,23 @@ def test_a_continuous_unit_between_simple_spans_agrees_with_the_full_model():
 def test_given_margins_and_their_checks():
     """The margins can be given (the core's ``window_margins``, for checking): decks leave the
     window at the rear at that margin into the tail, as with the default. Margins below the least
-    the window takes are refused, naming them."""
+    the window takes are refused, naming them, and so are margins with the window off."""
     model, _, _ = prepare(_case([30.0] * 12))
     w = _core.run([model], window_margins=(60.0, 40.0))[0]["window"]
     assert w["used"] and w["behind_m"] >= 40.0 and w["decks_continued"] > 0 and w["mode_sets_reused"] > 0
     assert "no deck left" not in window_report(_case([30.0] * 12), w)["note"]
     with pytest.raises(ttbi.CaseError, match="ahead_m = 5"):
         _core.run([model], window_margins=(5.0, 40.0))
+    with pytest.raises(ValueError, match="window_margins given with window = 'off'"):  # was: margins won
+        _core.run([model], window="off", window_margins=(60.0, 40.0))
 
 
-def test_ensembles_run_the_full_model_and_say_so():
+def test_an_ensemble_on_a_short_line_runs_in_lockstep_and_says_why():
     rs = ttbi.simulate_many([_case([30.0] * 2), _case([30.0] * 2)])
     for r in rs:
         w = r.attrs["window"]
-        assert w["used"] is False and w["mode"] == "auto" and "ensemble" in w["note"]
+        assert w["used"] is False and w["mode"] == "auto" and "too short" in w["note"]
+        assert r.info["ensemble_size"] == 2
 
 
 def test_the_window_report_survives_the_result_file(tmp_path):
@@ -219,20 +222,23 @@ def test_auto_engages_from_ten_seed_spans():
     assert "10 or more 30 m spans for the seed train" in doc.replace("\n", " ")
 
 
-def test_an_ensemble_on_a_line_the_window_runs_is_the_full_model_bit_for_bit():
-    """simulate_many's promise on a line where a single "auto" run would use the window: each
-    member equals ``simulate`` with the window off, bit for bit (not the windowed run)."""
-    case = _case([30.0] * 10)
-    (many,) = ttbi.simulate_many([case])
-    off = ttbi.simulate(_case([30.0] * 10, "off"))
-    assert many.attrs["window"]["used"] is False and "ensemble" in many.attrs["window"]["note"]
-    for a, b in ((many.bridge._d, off.bridge._d), (many.bridge._a, off.bridge._a), (many.contact_force, off.contact_force)):
-        assert np.array_equal(a, b)
+def test_an_ensemble_member_the_window_runs_is_its_simulate_bit_for_bit():
+    """simulate_many's promise, ``simulate(cases[i])`` for every member: on 10 spans (where a
+    single "auto" run steps the window) the member steps the window, the same bits as its own
+    ``simulate``; a 2-span member of the same call steps the full model, as its ``simulate``."""
+    cases = [_case([30.0] * 10), _case([30.0] * 2)]
+    many = ttbi.simulate_many(cases)
+    alone = [ttbi.simulate(c) for c in cases]
+    assert [m.attrs["window"]["used"] for m in many] == [True, False]
+    for m, a in zip(many, alone):
+        assert m.attrs["window"] == a.attrs["window"]
+        for x, y in ((m.bridge._d, a.bridge._d), (m.bridge._a, a.bridge._a), (m.contact_force, a.contact_force)):
+            assert np.array_equal(x, y)
 
 
 def test_a_convergence_study_reruns_a_windowed_base_in_the_full_model(monkeypatch):
     """``ttbi run --convergence`` hands its run as the coarsest level; the finer levels run in an
-    ensemble (the full model). A base that ran the window is run again with them, so that the
+    ensemble, on the full model ("off"). A base that ran the window is run again with them, so that the
     levels differ by dt or mesh alone, not also by the window's truncation."""
     import ttbi.fe.ensemble as ensemble
     from ttbi.studies.convergence import convergence
@@ -253,6 +259,7 @@ def test_a_convergence_study_reruns_a_windowed_base_in_the_full_model(monkeypatc
     with pytest.raises(Ran):
         convergence(case, refine="dt", base=base)
     assert [c.solver.dt_s for c in calls[0]] == [case.solver.dt_s]  # the coarsest level, run in an ensemble
+    assert [c.solver.window for c in calls[0]] == ["off"]  # on the full model, as every level
 
 
 @pytest.mark.parametrize("what", ["elastic bearings", "full field"])

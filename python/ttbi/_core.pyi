@@ -126,7 +126,7 @@ class WindowReport(TypedDict):
 
 class RunRecords(_RunRecordsBase, total=False):
     """One run's records; the full-field arrays (recorded steps, DOFs) only with ``full_field``;
-    ``window`` only for a single model run with ``window`` or ``window_margins``."""
+    ``window`` for every model run with ``window`` or ``window_margins``."""
     full_displacement: F64
     full_velocity: F64
     window: WindowReport

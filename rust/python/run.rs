@@ -171,9 +171,11 @@ fn output_dict<'py>(py: Python<'py>, mut out: RunOutput) -> PyResult<Bound<'py, 
 /// `progress(steps done, total)` counts the steps of all runs. With several models an error
 /// names the model's index ("case i: ...").
 ///
-/// `window` ("off" or "auto") or `window_margins` ((ahead_m, behind_m)) asks one model for
-/// the moving window (rust/fe/stepper/window); its dict then has "window" (what was run).
-/// Several models always run the full model, in lockstep, without a "window" entry.
+/// `window` ("off" or "auto") or `window_margins` ((ahead_m, behind_m), not with "off") asks
+/// for the moving window (rust/fe/stepper/window); every dict then has "window" (what was
+/// run). Of several models, each one whose own run would step the window steps it alone; the
+/// others run the full model in lockstep (`run_many_with_window`). Without either: lockstep,
+/// no "window" entry.
 #[pyfunction]
 #[pyo3(signature = (models, full_field=false, progress=None, window=None, window_margins=None))]
 pub(super) fn run<'py>(
@@ -188,6 +190,11 @@ pub(super) fn run<'py>(
     let refs: Vec<&crate::Model> = models.iter().map(|m| &m.model).collect();
     let several = refs.len() > 1;
     let mode = match (window.as_deref(), window_margins) {
+        (Some("off"), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "window_margins given with window = 'off' (the full model has no margins): give window = 'auto' or leave window_margins out",
+            ))
+        }
         (_, Some((ahead_m, behind_m))) => Some(WindowMode::Margins { ahead_m, behind_m }),
         (Some("auto"), None) => Some(WindowMode::Auto),
         (Some("off"), None) => Some(WindowMode::Off),
@@ -200,7 +207,8 @@ pub(super) fn run<'py>(
         (Some(m), [one]) => {
             crate::fe::stepper::run_with_window(one, full_field, m, cb).map(|o| vec![o]).map_err(|e| (0, e))
         }
-        _ => crate::fe::stepper::run_many(&refs, full_field, cb),
+        (Some(m), _) => crate::fe::stepper::run_many_with_window(&refs, full_field, m, cb),
+        (None, _) => crate::fe::stepper::run_many(&refs, full_field, cb),
     })?;
     let outs = outs.map_err(|(i, e)| if several { to_py_err_in(e, &format!("case {i}: ")) } else { to_py_err(e) })?;
     outs.into_iter().map(|o| output_dict(py, o)).collect()

@@ -7,7 +7,11 @@ right-hand side for the whole group, while every case keeps its own vehicles, co
 recorder and end time; groups hold at most ``_core.MAX_ENSEMBLE`` (16) cases (BENCHMARKS.md).
 The grouping is decided in the Rust core from the assembled matrices
 (``InfraFingerprint``, ``rust/stepper/groups.rs``); cases that fit no group run alone. Each result is bit for bit the one
-``simulate`` gives for that case (``tests/test_ensemble.py``).
+``simulate`` gives for that case (``tests/test_ensemble.py``). A case whose own run steps the
+moving window (``solver.window``, docs/model.md) steps it alone in the same call: on a line
+long enough the window costs less per step than a lockstep lane of the whole line
+(``rust/fe/stepper/window/many.rs``; tests/test_window.py checks each such member against
+``simulate``).
 """
 from __future__ import annotations
 
@@ -23,9 +27,9 @@ from ttbi.schema.case import Case
 
 def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, int], None]] = None,
                   stream_to: None = None) -> List[Result]:
-    """Run every case; the i-th ``Result`` equals ``simulate(cases[i])`` run with ``solver.window =
-    "off"``: an ensemble steps the full model (its ``attrs["window"]`` says so), where ``simulate``
-    of a line long enough runs the moving window (within its tolerances of the full model).
+    """Run every case; the i-th ``Result`` equals ``simulate(cases[i])``: a case whose own run
+    steps the moving window (``solver.window``, a line long enough) steps it alone, the others
+    step the full model together in lockstep groups (``attrs["window"]`` says which and why).
 
     ``progress(steps done, total)`` counts the time steps of all cases (about every 256 steps).
     Every case is checked before any computation (``CaseError`` names the case index); a run
@@ -55,18 +59,16 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
         facts.append(f)
     results: List[Any] = [None] * len(cases)  # the core's raw output per case (RunRecords)
     t0 = time.perf_counter()
-    # The core takes one full_field flag per call: cases are run in (at most) two calls.
+    # The core takes one full_field flag and one window mode per call: a call per pair present.
     offset = 0
-    for full in (False, True):
-        idx = [i for i, c in enumerate(cases) if bool(c.output.full_field) == full]
-        if not idx:
-            continue
+    for full, window in sorted({(bool(c.output.full_field), c.solver.window) for c in cases}):
+        idx = [i for i, c in enumerate(cases) if (bool(c.output.full_field), c.solver.window) == (full, window)]
         cb = None
         if progress is not None:
             def cb(done, total, _off=offset):
                 progress(_off + done, _off + total)
         try:
-            raws = _core.run([models[i] for i in idx], full, cb)
+            raws = _core.run([models[i] for i in idx], full, cb, window)
         except (CaseError, DivergenceError) as e:
             # "case j: ..." names the index within this call: name the caller's index (a call
             # with one model gives no index).

@@ -286,12 +286,12 @@ def window_report(case: Case, core: Optional[dict] = None) -> dict:
     """``res.attrs["window"]`` of a run of ``case``: whether a moving window was used, its margins
     ahead of the front axle and behind the rear one (m), the estimated truncation error (relative
     to the peaks; 0 for the full model), the mode asked for and a note saying why. ``core``: the
-    core's report of a single passage (rust/fe/stepper/window); None for a member of an ensemble,
-    which runs the full model in this version (the note says so)."""
+    core's report of the run (rust/fe/stepper/window); None for a run the core stepped without
+    a window mode (the full model: the note says so)."""
     mode = case.solver.window
     if core is None:
         why = ("solver.window = 'off': the full model" if mode == "off" else
-               "an ensemble (several passages in lockstep) runs the full model in this version")
+               "run without a window mode (several passages in lockstep): the full model")
         return {"used": False, "ahead_m": None, "behind_m": None, "estimated_error": 0.0, "mode": mode, "note": why}
     used = bool(core["used"])
     note = str(core["note"])

@@ -364,7 +364,10 @@ def convergence(case: Case, *, refine: str = "dt", levels: Optional[int] = None,
     _check_args(case, refine, levels, ratio, outputs)
     if base is not None and getattr(base, "case", None) != case:
         raise CaseError("convergence base: must be the Result of this very case (ttbi.simulate(case))")
-    cases = level_cases(case, refine, levels, ratio)
+    # Every level steps the full model (solver.window = "off"), so that the levels differ by dt
+    # or mesh alone, not also by the moving window's truncation (simulate_many would step it).
+    cases = [c.replace(solver=dataclasses.replace(c.solver, window="off"))
+             for c in level_cases(case, refine, levels, ratio)]
     secs = recorded_sections(case)
     for c in cases:  # by construction; a level recording other sections would compare other peaks
         if recorded_sections(c) != secs:
@@ -377,7 +380,7 @@ def convergence(case: Case, *, refine: str = "dt", levels: Optional[int] = None,
         if n_steps <= case.solver.max_steps:  # the case's own guard suffices: keep it (and the checks' cached references)
             cases[k] = c.replace(solver=dataclasses.replace(c.solver, max_steps=case.solver.max_steps))
     if base is not None and base.attrs["window"]["used"]:
-        base = None  # the finer levels step the full model (an ensemble): the coarsest must too
+        base = None  # the finer levels step the full model: the coarsest must too
     results = [base] if base is not None else simulate_many([cases[0]], progress=progress)
     summarize = lambda r: _numeric(flatten(r.summary(checks=None if assess is None else assess(r))))
     flat0 = summarize(results[0])

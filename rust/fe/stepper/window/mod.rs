@@ -17,10 +17,13 @@
 //! at the tail's far end.
 mod basis;
 mod blocks;
+mod many;
 mod rear;
 mod tail;
 #[cfg(test)]
 mod tail_tests;
+
+pub use many::run_many_with_window;
 
 use std::time::Instant;
 
@@ -120,8 +123,23 @@ pub struct WindowInfo {
 /// Run one model, with a moving window when `mode` asks for one and the model allows it
 /// (else the full model, the same run as `stepper::run`, and the info says why).
 pub fn run_with_window(model: &Model, full_field: bool, mode: WindowMode, progress: Progress) -> Result<RunOutput> {
+    match plan(model, full_field, mode)? {
+        Plan::Window(b, ahead_m, behind_m) => WindowRun::new(model, b, ahead_m, behind_m)?.run(progress),
+        Plan::Full(note) => full(model, full_field, progress, note),
+    }
+}
+
+/// What `run_with_window` steps for a model: the window over its blocks with its margins (m),
+/// or the full model and why, in words.
+enum Plan {
+    Window(Blocks, f64, f64),
+    Full(String),
+}
+
+/// The plan of a run of `model` in `mode` (the margins checked first).
+fn plan(model: &Model, full_field: bool, mode: WindowMode) -> Result<Plan> {
     let (ahead_m, behind_m) = match mode {
-        WindowMode::Off => return full(model, full_field, progress, "solver.window = 'off': the full model".into()),
+        WindowMode::Off => return Ok(Plan::Full("solver.window = 'off': the full model".into())),
         WindowMode::Auto => (DEFAULT_AHEAD_M, DEFAULT_BEHIND_M),
         WindowMode::Margins { ahead_m, behind_m } => {
             if !(ahead_m.is_finite() && behind_m.is_finite() && ahead_m >= MIN_MARGIN_M && behind_m >= MIN_MARGIN_M) {
@@ -132,29 +150,26 @@ pub fn run_with_window(model: &Model, full_field: bool, mode: WindowMode, progre
             (ahead_m, behind_m)
         }
     };
-    let why_not = if full_field {
-        Some("output.full_field records every DOF: the full model".to_string())
-    } else {
-        match Blocks::of(&model.layout) {
-            Err(e) => Some(format!("no window for this layout ({e}): the full model")),
-            Ok(b) => {
-                let pays = pays(model, &b, ahead_m, behind_m);
-                let shortest = shortest_span_m(model);
-                if mode == WindowMode::Auto && shortest < AUTO_MIN_SPAN_M {
-                    Some(format!(
-                        "solver.window = 'auto': a span of {shortest} m, shorter than the {AUTO_MIN_SPAN_M} m down to which the window is verified against the full model (on shorter spans its histories miss 1e-4 of their peaks): the full model"
-                    ))
-                } else if mode == WindowMode::Auto && !pays {
-                    Some(format!(
-                        "solver.window = 'auto': the line is too short for a window to pay (decks shorter than the train, {DEFAULT_AHEAD_M} m ahead, {DEFAULT_BEHIND_M} m behind, a deck each side and {AUTO_SPARE_DECKS} decks more): the full model"
-                    ))
-                } else {
-                    return WindowRun::new(model, b, ahead_m, behind_m)?.run(progress);
-                }
-            }
-        }
+    if full_field {
+        return Ok(Plan::Full("output.full_field records every DOF: the full model".to_string()));
+    }
+    let b = match Blocks::of(&model.layout) {
+        Err(e) => return Ok(Plan::Full(format!("no window for this layout ({e}): the full model"))),
+        Ok(b) => b,
     };
-    full(model, full_field, progress, why_not.unwrap_or_default())
+    let pays = pays(model, &b, ahead_m, behind_m);
+    let shortest = shortest_span_m(model);
+    Ok(if mode == WindowMode::Auto && shortest < AUTO_MIN_SPAN_M {
+        Plan::Full(format!(
+            "solver.window = 'auto': a span of {shortest} m, shorter than the {AUTO_MIN_SPAN_M} m down to which the window is verified against the full model (on shorter spans its histories miss 1e-4 of their peaks): the full model"
+        ))
+    } else if mode == WindowMode::Auto && !pays {
+        Plan::Full(format!(
+            "solver.window = 'auto': the line is too short for a window to pay (decks shorter than the train, {DEFAULT_AHEAD_M} m ahead, {DEFAULT_BEHIND_M} m behind, a deck each side and {AUTO_SPARE_DECKS} decks more): the full model"
+        ))
+    } else {
+        Plan::Window(b, ahead_m, behind_m)
+    })
 }
 
 /// The shortest span of the line (m): the distance between two neighbouring supports of a deck.
