@@ -5,12 +5,14 @@ held: ``res = ttbi.simulate(case); res.to_netcdf(path)`` (the records held, then
 streamed: ``res = ttbi.simulate(case, stream_to=path)`` (a chunk of records at a time). Both then
 ``res.summary()``. Prints per run: DOFs, recorded MiB (``record_bytes``), peak MiB, wall time of
 run + write + summary, file MB; and the ratio of the held peak to the streamed one, measured in
-this one run. Prints the CPU model and the load average first (a shared machine). Both run the
-full model (``solver.window = "off"``: a streamed run has no moving window, and held "auto"
-would run one from 10 spans on, so that the two would differ by more than the streaming).
+this one run. Prints the CPU model and the load average first (a shared machine). Both step
+what ``solver.window`` asks (a streamed run steps what the held one steps: the full model with
+"off", the default here; the moving window with "auto" from 10 spans on).
 
-    python benches/bench_stream.py                 # 32 spans
+    python benches/bench_stream.py                 # 32 spans, the full model
     python benches/bench_stream.py --spans 8,32    # other lengths
+    python benches/bench_stream.py --window auto   # the moving window (held and streamed)
+    python benches/bench_stream.py --record-every 10
 """
 import json
 import os
@@ -26,8 +28,9 @@ CHILD = """
 import json, os, sys, time, warnings
 import ttbi
 warnings.simplefilter("ignore")
-spans, mode, path = int(sys.argv[1]), sys.argv[2], sys.argv[3]
-case = ttbi.Case(bridge=ttbi.Bridge(spans_m=(30.0,) * spans), solver=ttbi.Solver(window="off")).with_speed_kmh(80.0)
+spans, mode, path, window, k = int(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5])
+solver = ttbi.Solver(window=window, record_every=k)
+case = ttbi.Case(bridge=ttbi.Bridge(spans_m=(30.0,) * spans), solver=solver).with_speed_kmh(80.0)
 facts = ttbi.resolve(case)
 t0 = time.perf_counter()
 if mode == "streamed":
@@ -39,26 +42,33 @@ res.summary()
 wall = time.perf_counter() - t0
 peak = int(open("/proc/self/status").read().split("VmHWM:")[1].split()[0]) * 1024
 print(json.dumps(dict(peak=peak, record_bytes=facts["record_bytes"], n_dof=facts["n_dof"], wall_s=wall,
-                      file_bytes=os.path.getsize(path))))
+                      file_bytes=os.path.getsize(path), window=res.attrs["window"]["used"])))
 """
 
 
+def arg(name, default):
+    return sys.argv[sys.argv.index(f"--{name}") + 1] if f"--{name}" in sys.argv else default
+
+
 def main():
-    spans = [int(s) for s in (sys.argv[sys.argv.index("--spans") + 1] if "--spans" in sys.argv else "32").split(",")]
+    spans = [int(s) for s in arg("spans", "32").split(",")]
+    window, k = arg("window", "off"), arg("record-every", "1")
     model, l2, load = cpu_facts()
     print(f"CPU {model}, L2 {l2}, {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print("| spans | DOFs | recorded MiB | held peak MiB | streamed peak MiB | held / streamed peak | held s | streamed s | file MB held / streamed |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"seed train, 80 km/h, n x 30 m spans, solver.window = {window!r}, record_every = {k}")
+    print("| spans | DOFs | window | recorded MiB | held peak MiB | streamed peak MiB | held / streamed peak | held s | streamed s | file MB held / streamed |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as d:
         for n in spans:
             r = {}
             for mode in ("held", "streamed"):
-                out = subprocess.run([sys.executable, "-c", CHILD, str(n), mode, os.path.join(d, f"{mode}.nc")],
+                out = subprocess.run([sys.executable, "-c", CHILD, str(n), mode, os.path.join(d, f"{mode}.nc"), window, k],
                                      capture_output=True, text=True, check=True)
                 r[mode] = json.loads(out.stdout.strip().splitlines()[-1])
             h, s = r["held"], r["streamed"]
             mib = lambda b: b / 2**20
-            print(f"| {n} | {h['n_dof']} | {mib(h['record_bytes']):.0f} | {mib(h['peak']):.0f} | {mib(s['peak']):.0f} | "
+            used = "used" if h["window"] and s["window"] else ("not used" if h["window"] == s["window"] else "differs")
+            print(f"| {n} | {h['n_dof']} | {used} | {mib(h['record_bytes']):.0f} | {mib(h['peak']):.0f} | {mib(s['peak']):.0f} | "
                   f"{h['peak'] / s['peak']:.2f} | {h['wall_s']:.1f} | {s['wall_s']:.1f} | "
                   f"{h['file_bytes'] / 1e6:.0f} / {s['file_bytes'] / 1e6:.0f} |")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -40,9 +40,9 @@ def _untimed(attrs: dict) -> dict:
             continue
         if k in ("info_json", "summary_json"):
             v = {a: b for a, b in json.loads(v).items() if a not in TIMINGS}
-        if k == "window_json":  # how it was stepped: the same but for the note saying why the full model
-            v = {a: b for a, b in json.loads(v).items() if a != "note"}
-            assert not v["used"]  # a streamed run steps the full model (and so did these held ones)
+        if k == "window_json":  # how it was stepped: what the held run stepped (the full model here), the same note
+            v = json.loads(v)
+            assert not v["used"]  # these lines are too short for a window (tests/test_window_stream.py: a window)
         out[k] = v
     return out
 
@@ -165,7 +165,7 @@ def test_ttbi_run_stream_writes_the_same_result_nc(tmp_path):
     assert all(a[n].values.tobytes() == b[n].values.tobytes() for n in a.variables if a[n].dtype != object)
     assert _untimed(a.attrs) == _untimed({k: v for k, v in b.attrs.items() if k != "stream_json"})
     assert "checks" in json.loads(b.attrs["summary_json"])  # the command's summary, with its checks
-    assert "streamed run" in json.loads(b.attrs["window_json"])["note"]  # says why it stepped the full model
+    assert json.loads(b.attrs["window_json"]) == json.loads(a.attrs["window_json"])  # what ran, and why: the held run's
     assert _listing(tmp_path / "streamed") == _listing(tmp_path / "held")  # no temporary folder left
 
 

@@ -231,9 +231,11 @@ def train_facts(spec_json: str) -> dict:
 def run(models: Sequence[Model], full_field: bool = False, progress: Progress = None, window: Optional[str] = None,
         window_margins: Optional[Tuple[float, float]] = None) -> List[RunRecords]: ...
 def run_streamed(model: Model, sink: Callable[[Dict[str, Any]], Any], full_field: bool = False,
-                 progress: Progress = None) -> RunRecords:
+                 progress: Progress = None, window: Optional[str] = None,
+                 window_margins: Optional[Tuple[float, float]] = None) -> RunRecords:
     """``run`` of one model, every chunk of records (a few MB) handed to ``sink(histories)`` during the run;
-    the records returned are those after the last chunk. An exception of ``sink`` stops the run and is raised."""
+    the records returned are those after the last chunk. An exception of ``sink`` stops the run and is raised.
+    ``window``/``window_margins`` as ``run``'s: the same plan (the moving window where the held run steps it)."""
 def simulate(spec_json: str, full_field: bool = False, progress: Progress = None,
              profile: Optional[Profile] = None) -> RunRecords: ...
 def simulate_many(spec_jsons: Sequence[str], full_field: bool = False, progress: Progress = None,

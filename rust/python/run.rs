@@ -11,7 +11,7 @@ use super::harness::guarded;
 use super::model::{irregularity, Profile, PyModel};
 use crate::error::TtbiError;
 use crate::fe::recorder::Records;
-use crate::fe::stepper::RunOutput;
+use crate::fe::stepper::{RunOutput, WindowMode};
 
 fn mat<'py>(py: Python<'py>, v: Vec<f64>, rows: usize, cols: usize) -> PyResult<Bound<'py, PyAny>> {
     let a = Array2::from_shape_vec((rows, cols), v)
@@ -166,6 +166,25 @@ fn output_dict<'py>(py: Python<'py>, mut out: RunOutput) -> PyResult<Bound<'py, 
     Ok(d)
 }
 
+/// The window mode `window` ("off" or "auto") and `window_margins` ((ahead_m, behind_m), not
+/// with "off") ask for; None for neither.
+fn window_mode(window: Option<&str>, margins: Option<(f64, f64)>) -> PyResult<Option<WindowMode>> {
+    Ok(match (window, margins) {
+        (Some("off"), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "window_margins given with window = 'off' (the full model has no margins): give window = 'auto' or leave window_margins out",
+            ))
+        }
+        (_, Some((ahead_m, behind_m))) => Some(WindowMode::Margins { ahead_m, behind_m }),
+        (Some("auto"), None) => Some(WindowMode::Auto),
+        (Some("off"), None) => Some(WindowMode::Off),
+        (None, None) => None,
+        (Some(other), None) => {
+            return Err(PyValueError::new_err(format!("solver.window = {other:?}: expected 'auto' or 'off'")))
+        }
+    })
+}
+
 /// Run prepared models, in lockstep ensembles where their effective infrastructure matrices
 /// are identical (rust/fe/stepper/groups.rs); one dict per model, in order, as `simulate`'s.
 /// `progress(steps done, total)` counts the steps of all runs. With several models an error
@@ -186,23 +205,9 @@ pub(super) fn run<'py>(
     window: Option<String>,
     window_margins: Option<(f64, f64)>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    use crate::fe::stepper::WindowMode;
     let refs: Vec<&crate::Model> = models.iter().map(|m| &m.model).collect();
     let several = refs.len() > 1;
-    let mode = match (window.as_deref(), window_margins) {
-        (Some("off"), Some(_)) => {
-            return Err(PyValueError::new_err(
-                "window_margins given with window = 'off' (the full model has no margins): give window = 'auto' or leave window_margins out",
-            ))
-        }
-        (_, Some((ahead_m, behind_m))) => Some(WindowMode::Margins { ahead_m, behind_m }),
-        (Some("auto"), None) => Some(WindowMode::Auto),
-        (Some("off"), None) => Some(WindowMode::Off),
-        (None, None) => None,
-        (Some(other), None) => {
-            return Err(PyValueError::new_err(format!("solver.window = {other:?}: expected 'auto' or 'off'")))
-        }
-    };
+    let mode = window_mode(window.as_deref(), window_margins)?;
     let outs = guarded(py, progress, move |cb| match (mode, refs.as_slice()) {
         (Some(m), [one]) => {
             crate::fe::stepper::run_with_window(one, full_field, m, cb).map(|o| vec![o]).map_err(|e| (0, e))
@@ -218,17 +223,22 @@ pub(super) fn run<'py>(
 /// `fe::recorder::STREAM_CHUNK_BYTES`) is handed to `sink(chunk)` as a dict of the histories
 /// (the keys and shapes of `run`'s, rows of that chunk), the GIL taken only for that call; the
 /// dict returned is `run`'s with the histories of the records after the last chunk. An
-/// exception raised by `sink` stops the run at once and is raised as itself.
+/// exception raised by `sink` stops the run at once and is raised as itself. `window` and
+/// `window_margins` as `run`'s (the same plan: the moving window where it runs held, and the
+/// dict's "window" says what ran); without either, the full model and no "window" entry.
 #[pyfunction]
-#[pyo3(signature = (model, sink, full_field=false, progress=None))]
+#[pyo3(signature = (model, sink, full_field=false, progress=None, window=None, window_margins=None))]
 pub(super) fn run_streamed<'py>(
     py: Python<'py>,
     model: PyRef<'py, PyModel>,
     sink: Py<PyAny>,
     full_field: bool,
     progress: Option<Py<PyAny>>,
+    window: Option<String>,
+    window_margins: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = &model.model;
+    let mode = window_mode(window.as_deref(), window_margins)?;
     let mut sink_err: Option<PyErr> = None;
     let slot = &mut sink_err;
     let out = guarded(py, progress, move |cb| {
@@ -244,7 +254,10 @@ pub(super) fn run_streamed<'py>(
                 }
             })
         };
-        crate::fe::stepper::run_streamed(model, full_field, Box::new(hand_over), cb)
+        match mode {
+            Some(m) => crate::fe::stepper::run_with_window_streamed(model, full_field, m, Box::new(hand_over), cb),
+            None => crate::fe::stepper::run_streamed(model, full_field, Box::new(hand_over), cb),
+        }
     })?;
     if let Some(e) = sink_err {
         return Err(e);

@@ -461,8 +461,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "order and grid convergence index (GCI)")
     r.add_argument("--stream", action="store_true",
                    help="write the records to DIR/result.nc as the run makes them instead of holding them (peak memory "
-                        "a constant whatever the run records; the same file); the run then steps the full model (no moving "
-                        "window); not with output.full_field")
+                        "a constant whatever the run records; the same file, the same run: the moving window where the held "
+                        "run steps it); not with output.full_field")
     r.set_defaults(func=cmd_run)
     _add_sweep_parser(sub)
     pr = sub.add_parser("presets", help="list the built-in trains, tracks, bridges and spectra",

@@ -277,11 +277,6 @@ WINDOW_DETAILS = ("jumps", "factors_built", "factors_reused", "mode_sets_built",
                   "max_tail_coords", "modes_pruned", "ahead_static_ratio", "rear_cut_force_ratio", "tail_projection_error")
 
 
-# The core's window report of a streamed run: the streamed stepper has no window in this version.
-STREAMED_FULL_MODEL = {"used": False, "ahead_m": 0.0, "behind_m": 0.0, "estimated_error": 0.0,
-                       "note": "a streamed run (stream_to) steps the full model in this version"}
-
-
 def window_report(case: Case, core: Optional[dict] = None) -> dict:
     """``res.attrs["window"]`` of a run of ``case``: whether a moving window was used, its margins
     ahead of the front axle and behind the rear one (m), the estimated truncation error (relative
@@ -324,8 +319,9 @@ def simulate(case: Optional[Case] = None, *, progress: Optional[Callable[[int, i
     diverges, naming the time, step and wheelset, ``KeyboardInterrupt`` on Ctrl-C.
     ``stream_to``: a ``.nc`` path; the records are then written to that netCDF file as the run
     makes them instead of being held (``ttbi.fe.stream``: peak memory a constant whatever the
-    run's length), and the Result reads its histories from the file. A streamed run steps the
-    full model (no moving window whatever ``solver.window`` says; ``attrs["window"]`` says so)."""
+    run's length), and the Result reads its histories from the file. A streamed run steps what
+    the held run steps (the moving window where ``solver.window`` runs it: the same rule, the same
+    histories); ``attrs["window"]`` says what ran, ``attrs["stream"]`` that it streamed."""
     case = Case() if case is None else case
     if stream_to is not None:  # (checked before any computation)
         from ttbi.fe.stream import check_stream_to, stream_run
@@ -338,9 +334,8 @@ def simulate(case: Optional[Case] = None, *, progress: Optional[Callable[[int, i
     t0 = time.perf_counter()
     if stream_to is not None:
         def wrap_streamed(raw: dict) -> Result:
-            raw.setdefault("window", STREAMED_FULL_MODEL)
             return wrap_result(case, profile, facts, raw, time.perf_counter() - t0)
-        return stream_run(path, lambda sink: _core_call(case, _core.run_streamed, model, sink, False, progress),
-                          wrap_streamed)
+        return stream_run(path, lambda sink: _core_call(case, _core.run_streamed, model, sink, False, progress,
+                                                        case.solver.window), wrap_streamed)
     raw = _core_call(case, _core.run, [model], case.output.full_field, progress, case.solver.window)[0]
     return wrap_result(case, profile, facts, raw, time.perf_counter() - t0)

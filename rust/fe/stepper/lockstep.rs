@@ -172,6 +172,8 @@ impl<'a> Ensemble<'a> {
             }
             members.push(s);
         }
+        // K and M factored for the members' initial states only: not held for the run.
+        (shared.statics, shared.m_fact) = (None, None);
         let mut q = Predictors::default();
         q.set(&shared.nm, &u, &v, &a);
         Ok(Ensemble {
@@ -212,8 +214,7 @@ impl<'a> Ensemble<'a> {
     /// about every 256 steps; false stops the run. Outputs in the order of the models.
     pub fn run(mut self, progress: Progress) -> std::result::Result<Vec<RunOutput>, MemberError> {
         if let Some(i) = self.members.iter().position(|s| s.unstreamed()) {
-            let why = "output.streamed = true: this model's records are not guarded against the memory, so it runs only with its records streamed (run_streamed)";
-            return Err((self.ids[i], TtbiError::InvalidInput(why.into())));
+            return Err((self.ids[i], TtbiError::InvalidInput(super::member::UNSTREAMED.into())));
         }
         let total: usize = self.members.iter().map(|s| s.n_steps).sum();
         let last = self.members.iter().map(|s| s.n_steps).max().unwrap_or(0);

@@ -17,6 +17,9 @@ use crate::fe::newmark::Newmark;
 use crate::fe::recorder::{Probes, Records, Section, Sink, StateView, Stream, WheelSample};
 use crate::spec::InitialState;
 
+/// Why a model built for streaming (`output.streamed`) does not run with its records held.
+pub(super) const UNSTREAMED: &str = "output.streamed = true: this model's records are not guarded against the memory, so it runs only with its records streamed (run_streamed)";
+
 /// The vehicles of one run and their Newmark step: predict z* = K̂_V⁻¹ (F_g + M q1 + C q2),
 /// correct z = z* + K̂_V⁻¹ E f once the contact forces are known, update (z, ż, z̈).
 pub(super) struct Vehicles {
@@ -469,7 +472,7 @@ impl<'a> Member<'a> {
     }
 
     /// A model built for streaming (`output.streamed`) whose records are not streamed: it would
-    /// hold them unguarded.
+    /// hold them unguarded (refused, `UNSTREAMED`).
     pub(super) fn unstreamed(&self) -> bool {
         self.model.spec.output.streamed && self.stream.is_none()
     }

@@ -28,7 +28,10 @@ mod window;
 pub use groups::{groups, run_many, InfraFingerprint};
 pub use lockstep::Ensemble;
 pub use peaks::{Motion, Peaks, Range, Sampled};
-pub use window::{run_many_with_window, run_with_window, WindowInfo, WindowMode, DEFAULT_AHEAD_M, DEFAULT_BEHIND_M};
+pub use window::{
+    run_many_with_window, run_with_window, run_with_window_streamed, WindowInfo, WindowMode, DEFAULT_AHEAD_M,
+    DEFAULT_BEHIND_M,
+};
 
 use crate::error::{Result, TtbiError};
 use crate::fe::low_rank::EffectiveFactor;

@@ -19,11 +19,13 @@ mod basis;
 mod blocks;
 mod many;
 mod rear;
+mod streamed;
 mod tail;
 #[cfg(test)]
 mod tail_tests;
 
 pub use many::run_many_with_window;
+pub use streamed::run_with_window_streamed;
 
 use std::time::Instant;
 
@@ -304,6 +306,8 @@ impl<'a> WindowRun<'a> {
             setup_s: 0.0,
         };
         let (member, (mut u, mut v, mut a)) = Member::new(model, false, &mut shared)?;
+        // K and M of the whole line, factored for the initial state only: not held for the run.
+        (shared.statics, shared.m_fact) = (None, None);
         // The static deflection outside the window at t = 0 (ahead of it; behind it when the
         // train starts on the line), which the window leaves out.
         let peak = u.iter().fold(0.0f64, |p, x| p.max(x.abs()));
@@ -382,6 +386,9 @@ impl<'a> WindowRun<'a> {
     }
 
     fn run(mut self, progress: Progress) -> Result<RunOutput> {
+        if self.member.unstreamed() {
+            return Err(TtbiError::InvalidInput(super::member::UNSTREAMED.into()));
+        }
         let t_loop = Instant::now();
         let total = self.member.n_steps;
         for step in 1..=total {
