@@ -50,6 +50,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_RECORD_EVERY", crate::spec::DEFAULT_RECORD_EVERY)?;
     m.add("EN_ACCELERATION_CUTOFF_FLOOR_HZ", crate::modal::modes::EN_CUTOFF_FLOOR_HZ)?;
     m.add("MAX_ENSEMBLE", crate::fe::stepper::MAX_ENSEMBLE)?;
+    m.add("WINDOW_MIN_MARGIN_M", crate::fe::stepper::MIN_MARGIN_M)?;
     m.add("SIMD", crate::fe::simd::isa().name())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -21,7 +21,7 @@ from typing import Any, Callable, List, Optional, Sequence
 from ttbi import _core
 from ttbi.errors import CaseError, DivergenceError
 from ttbi.fe.result import Result
-from ttbi.fe.simulate import prepare, wrap_result
+from ttbi.fe.simulate import prepare, window_args, wrap_result
 from ttbi.schema.case import Case
 
 
@@ -61,14 +61,14 @@ def simulate_many(cases: Sequence[Case], *, progress: Optional[Callable[[int, in
     t0 = time.perf_counter()
     # The core takes one full_field flag and one window mode per call: a call per pair present.
     offset = 0
-    for full, window in sorted({(bool(c.output.full_field), c.solver.window) for c in cases}):
-        idx = [i for i, c in enumerate(cases) if (bool(c.output.full_field), c.solver.window) == (full, window)]
+    for full, window in sorted({(bool(c.output.full_field), window_args(c)) for c in cases}, key=repr):
+        idx = [i for i, c in enumerate(cases) if (bool(c.output.full_field), window_args(c)) == (full, window)]
         cb = None
         if progress is not None:
             def cb(done, total, _off=offset):
                 progress(_off + done, _off + total)
         try:
-            raws = _core.run([models[i] for i in idx], full, cb, window)
+            raws = _core.run([models[i] for i in idx], full, cb, *window)
         except (CaseError, DivergenceError) as e:
             # "case j: ..." names the index within this call: name the caller's index (a call
             # with one model gives no index).

@@ -20,6 +20,7 @@ from ttbi.excitation.irregularity import excitation_max_frequency_Hz, profile_fo
 from ttbi.fe.result import Result
 from ttbi.schema.case import Case
 from ttbi.schema.vehicles import spec_dict
+from ttbi.schema.window import WindowMargins
 
 if TYPE_CHECKING:
     import os
@@ -277,13 +278,23 @@ WINDOW_DETAILS = ("jumps", "factors_built", "factors_reused", "mode_sets_built",
                   "max_tail_coords", "modes_pruned", "ahead_static_ratio", "rear_cut_force_ratio", "tail_projection_error")
 
 
+def window_args(case: Case) -> tuple:
+    """(window, window_margins) of the core's run for ``case.solver.window``: "auto" or "off" and
+    None, or "auto" and the (ahead_m, behind_m) of its margins (``ttbi.schema.window``)."""
+    w = case.solver.window
+    return ("auto", w.core_margins()) if isinstance(w, WindowMargins) else (w, None)
+
+
 def window_report(case: Case, core: Optional[dict] = None) -> dict:
     """``res.attrs["window"]`` of a run of ``case``: whether a moving window was used, its margins
     ahead of the front axle and behind the rear one (m), the estimated truncation error (relative
     to the peaks; 0 for the full model), the mode asked for and a note saying why. ``core``: the
     core's report of the run (rust/fe/stepper/window); None for a run the core stepped without
-    a window mode (the full model: the note says so)."""
+    a window mode (the full model: the note says so). ``mode``: "auto", "off" or the margins
+    asked for, ``{"ahead_m", "behind_m"}``."""
     mode = case.solver.window
+    if isinstance(mode, WindowMargins):
+        mode = {"ahead_m": mode.ahead_m, "behind_m": mode.behind_m}
     if core is None:
         why = ("solver.window = 'off': the full model" if mode == "off" else
                "run without a window mode (several passages in lockstep): the full model")
@@ -336,6 +347,6 @@ def simulate(case: Optional[Case] = None, *, progress: Optional[Callable[[int, i
         def wrap_streamed(raw: dict) -> Result:
             return wrap_result(case, profile, facts, raw, time.perf_counter() - t0)
         return stream_run(path, lambda sink: _core_call(case, _core.run_streamed, model, sink, False, progress,
-                                                        case.solver.window), wrap_streamed)
-    raw = _core_call(case, _core.run, [model], case.output.full_field, progress, case.solver.window)[0]
+                                                        *window_args(case)), wrap_streamed)
+    raw = _core_call(case, _core.run, [model], case.output.full_field, progress, *window_args(case))[0]
     return wrap_result(case, profile, facts, raw, time.perf_counter() - t0)

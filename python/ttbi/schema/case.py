@@ -26,6 +26,7 @@ from ttbi.schema.validation import check_fields, checked, choice, normalise_fiel
 from ttbi.schema.validation import check_keys as _check_keys
 from ttbi.schema.validation import init_names as _init_names
 from ttbi.schema.vehicles import VEHICLE_TYPES, Car, MovingForce, MovingMass, SprungMass, Vehicle, vehicle_from_dict  # noqa: F401
+from ttbi.schema.window import WindowMargins
 
 __all__ = ["Bridge", "Bump", "Car", "Case", "CaseError", "Checks", "Corrugation", "Dip", "Irregularity", "Joint",
            "MovingForce", "MovingMass", "Output", "Solver", "SprungMass", "Track", "Train", "case_from_dict", "case_to_dict"]
@@ -318,8 +319,8 @@ CONTACT_LAWS = ("hertz", "linear", "bonded")
 # quasi_static: static equilibrium at the start, with the velocities of that equilibrium moving
 # with the train (no start-up jolt); rest: zero velocities (TTB-2D).
 INITIAL_STATES = ("quasi_static", "rest")
-# solver.window: "auto" (a moving window where it pays: rust/fe/stepper/window, docs/model.md) or
-# "off" (always the full model, for checking).
+# solver.window: "auto" (a moving window where it pays: rust/fe/stepper/window, docs/model.md), "off"
+# (always the full model, for checking), or its margins, a table (schema/window.py, for checking).
 WINDOW_MODES = ("auto", "off")
 
 
@@ -341,7 +342,7 @@ class Solver:
     ``min_steps_per_deck_period``: a dt resolving the lowest deck mode with fewer steps is refused
     (0 turns the check off, e.g. for a static check on a deliberately rigid deck).
     ``window``: "auto" (a moving window of whole decks on a line long enough for it to pay; the
-    result's ``attrs["window"]`` says what ran) or "off" (the full model)."""
+    result's ``attrs["window"]`` says what ran), "off" (the full model) or its margins (schema/window.py)."""
     dt_s: float = checked(0.001, "positive")
     contact: str = checked("hertz", "choice", allowed=CONTACT_LAWS)
     contact_stiffness_N_per_m: Optional[float] = checked(None, "positive", optional=True)
@@ -355,14 +356,18 @@ class Solver:
     initial_state: str = checked("quasi_static", "choice", allowed=INITIAL_STATES)
     max_steps: int = _core_default("DEFAULT_MAX_STEPS", int, "integer", at_least=1)
     min_steps_per_deck_period: float = _core_default("DEFAULT_MIN_STEPS_PER_DECK_PERIOD", float, "non_negative")
-    window: str = checked("auto", "choice", allowed=WINDOW_MODES)
+    window: Any = checked("auto", "choice", allowed=WINDOW_MODES)
 
     def __post_init__(self):
         normalise_fields(self)
+        if isinstance(self.window, dict):
+            object.__setattr__(self, "window", _build(WindowMargins, "solver.window", self.window))
 
     def validate(self, path: str = "solver") -> None:
         from ttbi import _core
-        check_fields(self, path)
+        check_fields(self, path, skip=("window",) if isinstance(self.window, WindowMargins) else ())
+        if isinstance(self.window, WindowMargins):
+            self.window.validate(f"{path}.window")
         msg = _core.newmark_stability_error(float(self.newmark_beta), float(self.newmark_gamma))
         if msg:
             raise CaseError(msg)

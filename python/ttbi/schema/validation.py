@@ -136,11 +136,12 @@ def checked(default=dataclasses.MISSING, rule: str = "number", *, optional: bool
     return dataclasses.field(default=default, metadata=md)
 
 
-def check_fields(obj, path: str) -> None:
-    """Apply every rule ``obj``'s fields declare, in field order."""
+def check_fields(obj, path: str, skip: Tuple[str, ...] = ()) -> None:
+    """Apply every rule ``obj``'s fields declare, in field order (but those named in ``skip``,
+    checked by their owner)."""
     for f in dataclasses.fields(obj):
         spec = f.metadata.get(_RULE)
-        if spec is None:
+        if spec is None or f.name in skip:
             continue
         rule, args, optional = spec
         v = getattr(obj, f.name)
