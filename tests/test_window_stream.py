@@ -12,6 +12,10 @@ several chunks (a chunk is ~4 MiB of records, ``STREAM_CHUNK_BYTES``).
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+import textwrap
 import warnings
 
 import numpy as np
@@ -23,6 +27,9 @@ from ttbi import _core
 from ttbi.errors import CaseError
 from ttbi.fe.simulate import prepare
 
+# How much a streamed run's resident set may grow over the second half of its stepping (bytes):
+# two chunks of records (STREAM_CHUNK_BYTES = 4 MiB), whatever the records made meanwhile.
+GROWTH = 8 * 2**20
 # The attributes and keys that time a run (two runs of one case differ in them).
 TIMINGS = {"wall_time_s", "setup_s", "stepping_s"}
 
@@ -120,3 +127,34 @@ def test_a_model_built_for_streaming_is_refused_held_with_the_window():
         model, _, _ = prepare(_line(), streamed=True)
     with pytest.raises(CaseError, match="output.streamed"):
         _core.run([model], window="auto")
+
+
+
+_CHILD = textwrap.dedent("""
+    import json, sys, warnings
+    import ttbi
+    warnings.simplefilter("ignore")
+    spans, path = int(sys.argv[1]), sys.argv[2]
+    case = ttbi.Case(bridge=ttbi.Bridge(spans_m=(30.0,) * spans)).with_speed_kmh(80.0)  # every step recorded
+    rss = lambda: int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0]) * 1024
+    seen = []  # (step, resident bytes) at every progress call of the stepping (every 256 steps)
+    res = ttbi.simulate(case, stream_to=path, progress=lambda step, total: seen.append((step, rss())))
+    print(json.dumps(dict(seen=seen, record_bytes=ttbi.resolve(case)["record_bytes"], used=res.attrs["window"]["used"])))
+""")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="reads the resident set from /proc")
+def test_a_streamed_window_run_does_not_grow_with_its_records(tmp_path):
+    """16 × 30 m, the whole passage in the window, every step recorded (113 MiB), streamed, in a
+    fresh process: over the second half of the stepping (56 MiB of records made) the resident
+    set grows by at most ``GROWTH`` (two chunks of 4 MiB); held, it would grow by those records.
+    (The process's peak is reached earlier, when the reduced tail builds its first block bases:
+    docs/model.md; measured 2026-12-24: resident 220 MiB flat from the first third on.)"""
+    out = subprocess.run([sys.executable, "-c", _CHILD, "16", str(tmp_path / "line.nc")],
+                         capture_output=True, text=True, env=os.environ, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["used"] is True and r["record_bytes"] / 2 > 50 * 2**20
+    seen = r["seen"]
+    half = seen[len(seen) // 2][1]
+    assert max(b for _, b in seen[len(seen) // 2:]) - half <= GROWTH, seen[len(seen) // 2:]
