@@ -133,6 +133,19 @@ impl Predictors {
     }
 }
 
+/// `Newmark::update_checked` fused with `Predictors::set` of the new state into `q` (any
+/// length; `NewmarkRhs::update_and_predict` checks it against its order). Whether every new
+/// u, v, a is finite.
+pub fn update_and_predict(nm: &Newmark, u_new: &[f64], st: StateMut<'_>, q: &mut Predictors) -> bool {
+    let nk = st.u.len();
+    assert!(u_new.len() == nk && st.v.len() == nk && st.a.len() == nk, "Newmark update: u, v, a of one length");
+    q.q1.resize(nk, 0.0);
+    q.q2.resize(nk, 0.0);
+    let mut ok = true;
+    update_predict_isa(crate::fe::simd::isa(), nm, u_new, st, &mut q.q1, &mut q.q2, &mut ok);
+    ok
+}
+
 /// M and C by rows: (row_ptr, col_idx, M's values, C's values).
 pub(crate) type Rows<'a> = (&'a [usize], &'a [usize], &'a [f64], &'a [f64]);
 
@@ -205,11 +218,7 @@ impl NewmarkRhs {
             u_new.len() == nk && st.v.len() == nk && st.a.len() == nk && nk % self.n.max(1) == 0,
             "Newmark update: n × k"
         );
-        q.q1.resize(nk, 0.0);
-        q.q2.resize(nk, 0.0);
-        let mut ok = true;
-        update_predict_isa(crate::fe::simd::isa(), nm, u_new, st, &mut q.q1, &mut q.q2, &mut ok);
-        ok
+        update_and_predict(nm, u_new, st, q)
     }
 
     /// y = M q1 + C q2 from the predictors q of k interleaved runs.

@@ -32,6 +32,10 @@ pub(super) const DROP_TOL: f64 = 1e-6;
 /// against 843).
 pub(super) const JOIN_SHARE: f64 = 0.01;
 
+/// The modes' block of a basis's reduced mass, Φᵀ M_II Φ, is set to I exactly when no entry
+/// is further from it than this (rounding: the eigenvectors' orthonormality, ~1e-13).
+const MODE_MASS_SNAP: f64 = 1e-9;
+
 /// A block's Craig–Bampton basis and its reduced matrices.
 pub(super) struct Reduced {
     /// Boundary rows of the block (in block numbering), sorted.
@@ -138,7 +142,20 @@ impl Reduced {
             let y = t.transpose() * x * &t;
             (&y + y.transpose()) * 0.5
         };
-        let (m, c, k) = (red(&md), red(&cd), red(&kd));
+        let (mut m, c, k) = (red(&md), red(&cd), red(&kd));
+        // Φᵀ M_II Φ = I (Φ = L⁻ᵀ Y, Y orthonormal): the product rounds to within ~1e-13 of I;
+        // set to I exactly (when within `MODE_MASS_SNAP`), so that the tail's product by M skips
+        // the modes' block (tail/system.rs).
+        let dev = (nb..nb + r)
+            .flat_map(|j| (nb..nb + r).map(move |i| (i, j)))
+            .fold(0.0f64, |d, (i, j)| d.max((m[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs()));
+        if dev <= MODE_MASS_SNAP {
+            for j in nb..nb + r {
+                for i in nb..nb + r {
+                    m[(i, j)] = if i == j { 1.0 } else { 0.0 };
+                }
+            }
+        }
         let omega = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
         Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega })
     }

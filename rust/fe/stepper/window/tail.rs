@@ -22,6 +22,8 @@
 //! lost, measured at the probes: `tail_projection_error`) and later as they decay (`prune`),
 //! and the blocks dropped at the far end once quiet (rear.rs). The accelerations are made
 //! consistent with the equation of motion after every such change (`consistent`).
+pub(super) mod system;
+
 use std::rc::Rc;
 
 use nalgebra::{DMatrix, DVector};
@@ -29,8 +31,9 @@ use nalgebra::{DMatrix, DVector};
 use super::basis::{leave_out, ProbeView, Reduced};
 use crate::error::Result;
 use crate::fe::assembly::Csc;
-use crate::fe::low_rank::{EffectiveFactor, LowRank, Term};
-use crate::fe::newmark::{Newmark, NewmarkRhs, Predictors, StateMut};
+use crate::fe::low_rank::{LowRank, Term};
+use crate::fe::newmark::{update_and_predict, Newmark, Predictors, StateMut};
+use system::{BlockMats, Coupling, TailSystem};
 
 /// One block in the tail.
 pub(super) struct Joined {
@@ -52,9 +55,6 @@ pub(super) struct Joined {
     probe_t: DMatrix<f64>,
 }
 
-/// A coupling entry between two coordinates: (row, col, K entry, M entry, C entry).
-type Coupling = (usize, usize, f64, f64, f64);
-
 /// The tail: its blocks (the far end first), state in the reduced coordinates, its factored
 /// effective matrix and the coupling to the window.
 #[derive(Default)]
@@ -64,8 +64,7 @@ pub(super) struct Tail {
     yv: Vec<f64>,
     ya: Vec<f64>,
     q: Predictors,
-    fact: Option<EffectiveFactor>,
-    rhs_op: Option<NewmarkRhs>,
+    sys: Option<TailSystem>,
     /// Â_t⁻¹ r_t of the step.
     rhs: Vec<f64>,
     /// Window row (from the window's first DOF) ↔ tail coordinate.
@@ -80,6 +79,8 @@ pub(super) struct Tail {
     fresh: Vec<usize>,
     /// Accelerations changed at the probes (`take_changes`).
     changes: Vec<(usize, Vec<f64>)>,
+    /// The probes' sums of `advance` (scratch).
+    probe_acc: Vec<f64>,
     /// a0 and a1 of the Newmark constants (K̂ = K + a0 M + a1 C of the couplings).
     a01: (f64, f64),
 }
@@ -204,7 +205,7 @@ impl Tail {
         self.z.clear();
         let n = self.y.len();
         if self.blocks.is_empty() {
-            (self.fact, self.rhs_op) = (None, None);
+            self.sys = None;
             self.fresh.clear();
             return Ok(LowRank::default());
         }
@@ -217,17 +218,7 @@ impl Tail {
         }
         bmap.sort_unstable();
         let find = |d: usize| bmap.binary_search_by_key(&d, |e| e.0).ok().map(|i| (bmap[i].1, bmap[i].2));
-        let (mut tk, mut tm, mut tc) = (Vec::new(), Vec::new(), Vec::new());
-        for b in &self.blocks {
-            for (j, &cj) in b.keep.iter().enumerate() {
-                for (i, &ci) in b.keep.iter().enumerate() {
-                    let (k, m, c) = (b.red.k[(ci, cj)], b.red.m[(ci, cj)], b.red.c[(ci, cj)]);
-                    tk.push((b.off + i, b.off + j, k));
-                    tm.push((b.off + i, b.off + j, m));
-                    tc.push((b.off + i, b.off + j, c));
-                }
-            }
-        }
+        let mut tt: Vec<Coupling> = Vec::new();
         // Couplings: entries (r, d) of the global matrices, d a boundary DOF of a tail block and
         // r in another tail block or in the window.
         let mut entries: std::collections::BTreeMap<(usize, usize), [f64; 3]> = Default::default();
@@ -249,9 +240,7 @@ impl Tail {
                 }
             } else if let Some((jr, br)) = find(r) {
                 if br != bd {
-                    tk.push((jr, jd, k));
-                    tm.push((jr, jd, m));
-                    tc.push((jr, jd, c));
+                    tt.push((jr, jd, k, m, c));
                     if bd == 0 && br == 1 {
                         self.far_cut.push((jr, jd, k, m, c));
                     }
@@ -260,18 +249,13 @@ impl Tail {
         }
         iface.sort_unstable();
         iface.dedup();
-        let (k, m, c) = (Csc::from_triplets(n, &tk), Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tc));
-        self.consistent(&k, &m, &c, lo, window);
-        let mut th = k.triplets();
-        th.extend(m.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a0 * v)));
-        th.extend(c.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a1 * v)));
-        let mut fact = EffectiveFactor::new(
-            n,
-            &th,
-            &LowRank::default(),
-            nm.a1,
-            "the moving window's reduced tail K + a0 M + a1 C",
-        )?;
+        self.consistent(&tt, lo, window);
+        let mats: Vec<BlockMats<'_>> = self
+            .blocks
+            .iter()
+            .map(|b| BlockMats { off: b.off, nb: b.red.bnd.len(), keep: &b.keep, kmc: [&b.red.k, &b.red.m, &b.red.c] })
+            .collect();
+        let mut fact = TailSystem::new(n, &mats, &tt, nm.a0, nm.a1)?;
         // Z = Â_t⁻¹ Â_tw and the Schur complement S = Â_wt Z on the window's rows coupled to the tail.
         let p = iface.len();
         let mut z = vec![0.0; n * p];
@@ -280,7 +264,7 @@ impl Tail {
             z[col * n + jt] += k + nm.a0 * m + nm.a1 * c;
         }
         for col in 0..p {
-            fact.solve_in_place(&mut z[col * n..(col + 1) * n]);
+            fact.solve(&mut z[col * n..(col + 1) * n]);
         }
         let mut s = DMatrix::<f64>::zeros(p, p);
         for &(rw, jt, k, m, c) in &self.wt {
@@ -300,8 +284,7 @@ impl Tail {
                 d: -eig.eigenvalues[i],
             })
             .collect();
-        self.rhs_op = Some(NewmarkRhs::new(&m, &c));
-        self.fact = Some(fact);
+        self.sys = Some(fact);
         self.iface = iface;
         self.z = z;
         self.rhs.resize(n, 0.0);
@@ -313,13 +296,13 @@ impl Tail {
     /// window's predictors `qw`), y_t = Â_t⁻¹ r_t, and the window's right-hand side `rw` (window
     /// rows) condensed: + M_wt q₁ + C_wt q₂ of the tail − Â_wt y_t.
     pub(super) fn condense(&mut self, qw: &Predictors, rw: &mut [f64]) {
-        let (Some(op), Some(fact)) = (&self.rhs_op, &mut self.fact) else { return };
-        op.gather_predictors(&self.q, 1, &mut self.rhs);
+        let Some(sys) = &mut self.sys else { return };
+        sys.gather(&self.q.q1, &self.q.q2, &mut self.rhs);
         for &(rw_i, jt, _, m, c) in &self.wt {
             self.rhs[jt] += m * qw.q1[rw_i] + c * qw.q2[rw_i];
             rw[rw_i] += m * self.q.q1[jt] + c * self.q.q2[jt];
         }
-        fact.solve_in_place(&mut self.rhs);
+        sys.solve(&mut self.rhs);
         let (a0, a1) = self.a01;
         for &(rw_i, jt, k, m, c) in &self.wt {
             rw[rw_i] -= (k + a0 * m + a1 * c) * self.rhs[jt];
@@ -330,7 +313,9 @@ impl Tail {
     /// Newmark update of the tail, and its probes' DOFs of the global state (u, v, a) from T y.
     /// False when the state is not finite.
     pub(super) fn advance(&mut self, nm: &Newmark, xw: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> bool {
-        let Some(op) = &self.rhs_op else { return true };
+        if self.sys.is_none() {
+            return true;
+        }
         let n = self.y.len();
         for (col, &rw) in self.iface.iter().enumerate() {
             let x = xw[rw];
@@ -339,34 +324,77 @@ impl Tail {
             }
         }
         let st = StateMut { u: &mut self.y, v: &mut self.yv, a: &mut self.ya };
-        let ok = op.update_and_predict(nm, &self.rhs, st, &mut self.q);
+        let ok = update_and_predict(nm, &self.rhs, st, &mut self.q);
+        // Each probe DOF's sums over the block's coordinates in their order, column by column
+        // of T (contiguous).
+        let mut acc = std::mem::take(&mut self.probe_acc);
         for b in &self.blocks {
-            let s = b.keep.len();
-            for (i, &d) in b.probe_dofs.iter().enumerate() {
-                let (mut su, mut sv, mut sa) = (0.0, 0.0, 0.0);
-                for j in 0..s {
-                    let t = b.probe_t[(i, j)];
-                    su += t * self.y[b.off + j];
-                    sv += t * self.yv[b.off + j];
-                    sa += t * self.ya[b.off + j];
+            let np = b.probe_dofs.len();
+            acc.clear();
+            acc.resize(3 * np, 0.0);
+            let (su, rest) = acc.split_at_mut(np);
+            let (sv, sa) = rest.split_at_mut(np);
+            for j in 0..b.keep.len() {
+                let (y, yv, ya) = (self.y[b.off + j], self.yv[b.off + j], self.ya[b.off + j]);
+                let col = b.probe_t.column(j);
+                for i in 0..np {
+                    let t = col[i];
+                    su[i] += t * y;
+                    sv[i] += t * yv;
+                    sa[i] += t * ya;
                 }
-                (u[d], v[d], a[d]) = (su, sv, sa);
+            }
+            for (i, &d) in b.probe_dofs.iter().enumerate() {
+                (u[d], v[d], a[d]) = (su[i], sv[i], sa[i]);
             }
         }
+        self.probe_acc = acc;
         ok
     }
 
     /// The accelerations of the fresh blocks from the equation of motion on their rows, M ÿ =
-    /// −(K y + C ẏ) − (M ÿ of the others) − the window's coupling (tail matrices k, m, c).
-    fn consistent(&mut self, k: &Csc, m: &Csc, c: &Csc, lo: usize, window: [&[f64]; 3]) {
+    /// −(K y + C ẏ) − (M ÿ of the others) − the window's coupling (the blocks' matrices and
+    /// the couplings `tt` between them).
+    fn consistent(&mut self, tt: &[Coupling], lo: usize, window: [&[f64]; 3]) {
         if self.fresh.is_empty() {
             return;
         }
         let n = self.y.len();
         let mut res = vec![0.0; n];
-        k.mul_add(-1.0, &self.y, &mut res);
-        c.mul_add(-1.0, &self.yv, &mut res);
-        m.mul_add(-1.0, &self.ya, &mut res);
+        // −K y, then −C ẏ, then −M ÿ, each column by column and down each column (the order of
+        // a product by the matrices stored by columns: the residual cancels, its rounding shows).
+        let mut by_col: Vec<&Coupling> = tt.iter().collect();
+        by_col.sort_by_key(|e| (e.1, e.0));
+        for (w, x) in [&self.y, &self.yv, &self.ya].into_iter().enumerate() {
+            let pick = |e: &Coupling| [e.2, e.4, e.3][w];
+            let mut cp = by_col.iter().peekable();
+            for b in &self.blocks {
+                let mat = [&b.red.k, &b.red.c, &b.red.m][w];
+                for (j, &cj) in b.keep.iter().enumerate() {
+                    let xj = -x[b.off + j];
+                    let col = b.off + j;
+                    let mut after = Vec::new();
+                    while let Some(e) = cp.next_if(|e| e.1 == col) {
+                        if e.0 < b.off {
+                            if xj != 0.0 {
+                                res[e.0] += pick(e) * xj;
+                            }
+                        } else {
+                            after.push(*e);
+                        }
+                    }
+                    if xj == 0.0 {
+                        continue;
+                    }
+                    for (i, &ci) in b.keep.iter().enumerate() {
+                        res[b.off + i] += mat[(ci, cj)] * xj;
+                    }
+                    for e in after {
+                        res[e.0] += pick(e) * xj;
+                    }
+                }
+            }
+        }
         let [u, v, a] = window;
         for &(rw, jt, kk, mm, cc) in &self.wt {
             res[jt] -= kk * u[lo + rw] + cc * v[lo + rw] + mm * a[lo + rw];

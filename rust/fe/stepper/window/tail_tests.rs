@@ -106,3 +106,81 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
         "{worst_u:e} of {peak_u:e}, {worst_a:e} of {peak_a:e}"
     );
 }
+
+/// The tail's dense block system (tail/system.rs) against the whole matrices typed densely:
+/// three blocks (their boundary first; one with M = I among its modes) coupled by entries between boundary coordinates, the
+/// right-hand side M q₁ + C q₂ and the solve with K + a0 M + a1 C (nalgebra LU).
+#[test]
+fn the_tail_system_is_the_whole_matrices_block_by_block() {
+    use super::tail::system::{BlockMats, Coupling, TailSystem};
+    let sizes = [(7usize, 2usize), (9, 3), (6, 2)];
+    let n: usize = sizes.iter().map(|s| s.0).sum();
+    let x = |i: usize, j: usize, w: usize| (((i * 31 + j * 17 + w * 7) % 23) as f64 / 23.0 - 0.5) * 0.2;
+    // Symmetric, diagonally dominant blocks: entry (i, j) of matrix w (0 K, 1 M, 2 C).
+    // Block 1's M is I among its modes (as a basis's is: basis.rs), the others' dense.
+    let blk = |o: usize, i: usize, j: usize, w: usize| {
+        let (a, b) = (o + i.min(j), o + i.max(j));
+        if w == 1 && o == 7 && i >= 3 && j >= 3 {
+            (i == j) as u8 as f64
+        } else if i == j {
+            [50.0, 3.0, 1.5][w] + x(a, b, w)
+        } else {
+            x(a, b, w)
+        }
+    };
+    let mut offs = Vec::new();
+    let mut o = 0;
+    for &(s, _) in &sizes {
+        offs.push(o);
+        o += s;
+    }
+    // Couplings: block 0's boundary coordinate 1 with block 1's 0 and 2; block 1's 1 with block 2's 0.
+    let mut coup: Vec<Coupling> = Vec::new();
+    for (r, c, v) in [(1usize, 7usize, -0.3), (1, 9, 0.2), (8, 16, -0.25)] {
+        coup.push((r, c, v, 0.1 * v, 0.05 * v));
+        coup.push((c, r, v, 0.1 * v, 0.05 * v));
+    }
+    let (a0, a1) = (10.0, 2.0);
+    let mut full = [DMatrix::<f64>::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n)];
+    for (b, &(s, _)) in sizes.iter().enumerate() {
+        for i in 0..s {
+            for j in 0..s {
+                for (w, f) in full.iter_mut().enumerate() {
+                    f[(offs[b] + i, offs[b] + j)] = blk(offs[b], i, j, w);
+                }
+            }
+        }
+    }
+    for &(r, c, k, m, cc) in &coup {
+        full[0][(r, c)] += k;
+        full[1][(r, c)] += m;
+        full[2][(r, c)] += cc;
+    }
+    let dense: Vec<[DMatrix<f64>; 3]> = sizes
+        .iter()
+        .zip(&offs)
+        .map(|(&(s, _), &o)| [0, 1, 2].map(|w| DMatrix::from_fn(s, s, |i, j| blk(o, i, j, w))))
+        .collect();
+    let keeps: Vec<Vec<usize>> = sizes.iter().map(|&(s, _)| (0..s).collect()).collect();
+    let mats: Vec<BlockMats<'_>> = sizes
+        .iter()
+        .zip(&offs)
+        .zip(dense.iter().zip(&keeps))
+        .map(|((&(_, nb), &off), (d, keep))| BlockMats { off, nb, keep, kmc: [&d[0], &d[1], &d[2]] })
+        .collect();
+    let mut sys = TailSystem::new(n, &mats, &coup, a0, a1).unwrap();
+    let q1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+    let q2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).cos()).collect();
+    let mut y = vec![0.0; n];
+    sys.gather(&q1, &q2, &mut y);
+    let exact = &full[1] * DVector::from_column_slice(&q1) + &full[2] * DVector::from_column_slice(&q2);
+    for i in 0..n {
+        assert!((y[i] - exact[i]).abs() <= 1e-13 * exact.amax(), "M q1 + C q2 at {i}: {} vs {}", y[i], exact[i]);
+    }
+    let kh = &full[0] + &full[1] * a0 + &full[2] * a1;
+    let sol = kh.lu().solve(&exact).unwrap();
+    sys.solve(&mut y);
+    for i in 0..n {
+        assert!((y[i] - sol[i]).abs() <= 1e-13 * sol.amax(), "solve at {i}: {} vs {}", y[i], sol[i]);
+    }
+}
