@@ -13,6 +13,7 @@
 //! n and its ratio to the 4-span line's, measured in this one process.
 //!
 //!     cargo bench --bench stepper            # full run
+//!     TTBI_BENCH_ONLY=window cargo bench --bench stepper   # the moving window's line table alone
 //!     cargo test --bench stepper             # smoke run (each case a few steps)
 use std::time::{Duration, Instant};
 
@@ -143,6 +144,11 @@ fn peak_rss_mb() -> f64 {
 
 fn main() {
     let full = std::env::args().any(|a| a == "--bench");
+    if std::env::var("TTBI_BENCH_ONLY").as_deref() == Ok("window") {
+        println!("{}", machine());
+        window_table(full);
+        return;
+    }
     let mut c = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))

@@ -102,36 +102,13 @@ impl EffectiveFactor {
     /// Factor K̂_s (`triplets`, order n) and prepare the correction for a1 · `low_rank`.
     pub fn new(n: usize, triplets: &[(usize, usize, f64)], low_rank: &LowRank, a1: f64, what: &str) -> Result<Self> {
         let mut chol = Cholesky::factor(n, triplets, what)?;
-        if low_rank.is_empty() {
-            return Ok(EffectiveFactor { chol, woodbury: None, update: None });
-        }
-        let r = low_rank.terms.len();
-        let mut z = vec![0.0; n * r];
-        for (j, t) in low_rank.terms.iter().enumerate() {
-            let col = &mut z[j * n..(j + 1) * n];
-            for (&i, &u) in t.dofs.iter().zip(&t.u) {
-                col[i] = u;
-            }
-            chol.solve_in_place(col);
-        }
-        // I + D' Uᵀ Z: row i is term i's d' times u_iᵀ Z.
-        let mut g = DMatrix::<f64>::identity(r, r);
-        for (i, ti) in low_rank.terms.iter().enumerate() {
-            let di = a1 * ti.d;
-            for j in 0..r {
-                let zj = &z[j * n..(j + 1) * n];
-                g[(i, j)] += di * ti.dofs.iter().zip(&ti.u).map(|(&q, &u)| u * zj[q]).sum::<f64>();
-            }
-        }
-        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(r, low_rank.terms.iter().map(|t| a1 * t.d)));
-        let w = g.lu().solve(&d).ok_or_else(|| {
-            TtbiError::Factorization(format!("{what}: the modal damping's Woodbury matrix I + D' Uᵀ K̂⁻¹ U is singular"))
-        })?;
-        Ok(EffectiveFactor {
-            chol,
-            woodbury: Some(Woodbury { terms: low_rank.terms.clone(), z, w, n, t: vec![0.0; r] }),
-            update: None,
-        })
+        let woodbury = if low_rank.is_empty() {
+            None
+        } else {
+            let label = "the modal damping's Woodbury matrix I + D' Uᵀ K̂⁻¹ U";
+            Some(Woodbury::new(n, low_rank, a1, |x| chol.solve_in_place(x), what, label)?)
+        };
+        Ok(EffectiveFactor { chol, woodbury, update: None })
     }
 
     /// Solve with K̂ + Σ_j d_j u_j u_jᵀ from now on (`update`'s terms, unscaled; empty: K̂ again),
@@ -144,27 +121,8 @@ impl EffectiveFactor {
             return Ok(());
         }
         let n = self.chol_n();
-        let r = update.terms.len();
-        let mut z = vec![0.0; n * r];
-        for (j, t) in update.terms.iter().enumerate() {
-            let col = &mut z[j * n..(j + 1) * n];
-            for (&i, &u) in t.dofs.iter().zip(&t.u) {
-                col[i] = u;
-            }
-            self.solve_in_place(col);
-        }
-        let mut g = DMatrix::<f64>::identity(r, r);
-        for (i, ti) in update.terms.iter().enumerate() {
-            for j in 0..r {
-                let zj = &z[j * n..(j + 1) * n];
-                g[(i, j)] += ti.d * ti.dofs.iter().zip(&ti.u).map(|(&q, &u)| u * zj[q]).sum::<f64>();
-            }
-        }
-        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(r, update.terms.iter().map(|t| t.d)));
-        let w = g.lu().solve(&d).ok_or_else(|| {
-            TtbiError::Factorization(format!("{what}: the update's Woodbury matrix I + D Uᵀ K̂⁻¹ U is singular"))
-        })?;
-        self.update = Some(Woodbury { terms: update.terms.clone(), z, w, n, t: vec![0.0; r] });
+        let label = "the update's Woodbury matrix I + D Uᵀ K̂⁻¹ U";
+        self.update = Some(Woodbury::new(n, update, 1.0, |x| self.solve_in_place(x), what, label)?);
         Ok(())
     }
 
@@ -205,6 +163,40 @@ impl EffectiveFactor {
 }
 
 impl Woodbury {
+    /// The correction for scale · `lr` (D' = scale · diag(d)) on a matrix whose solve is
+    /// `solve`: Z = solve(U) column by column, W = (I + D' Uᵀ Z)⁻¹ D'; `label` names the matrix
+    /// in the error when it is singular.
+    fn new(
+        n: usize,
+        lr: &LowRank,
+        scale: f64,
+        mut solve: impl FnMut(&mut [f64]),
+        what: &str,
+        label: &str,
+    ) -> Result<Woodbury> {
+        let r = lr.terms.len();
+        let mut z = vec![0.0; n * r];
+        for (j, t) in lr.terms.iter().enumerate() {
+            let col = &mut z[j * n..(j + 1) * n];
+            for (&i, &u) in t.dofs.iter().zip(&t.u) {
+                col[i] = u;
+            }
+            solve(col);
+        }
+        // I + D' Uᵀ Z: row i is term i's d' times u_iᵀ Z.
+        let mut g = DMatrix::<f64>::identity(r, r);
+        for (i, ti) in lr.terms.iter().enumerate() {
+            let di = scale * ti.d;
+            for j in 0..r {
+                let zj = &z[j * n..(j + 1) * n];
+                g[(i, j)] += di * ti.dofs.iter().zip(&ti.u).map(|(&q, &u)| u * zj[q]).sum::<f64>();
+            }
+        }
+        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(r, lr.terms.iter().map(|t| scale * t.d)));
+        let w = g.lu().solve(&d).ok_or_else(|| TtbiError::Factorization(format!("{what}: {label} is singular")))?;
+        Ok(Woodbury { terms: lr.terms.clone(), z, w, n, t: vec![0.0; r] })
+    }
+
     /// y ← y − Z W (Uᵀ y) for lane m of k.
     fn correct_lane(&mut self, y: &mut [f64], k: usize, m: usize) {
         let r = self.terms.len();
