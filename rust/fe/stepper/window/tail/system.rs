@@ -11,8 +11,7 @@
 //! (basis.rs), its diagonal alone. The same Newmark step as the sparse simplicial factor and
 //! row gather over the same entries it replaced, to rounding: on 16 × 30 m (dt 2 ms) the
 //! histories moved by at most 2.2e-8 of their peaks, as much as a mere change of the order of a
-//! dot product's partial sums here moved them (1.9e-8: the step's rounding, amplified where the
-//! tail's Schur complement nearly cancels the window's stiffness at the cut).
+//! dot product's partial sums here moved them (1.9e-8: how far this step amplifies its rounding).
 use nalgebra::DMatrix;
 
 use crate::error::{Result, TtbiError};
