@@ -4,7 +4,8 @@
 
 Cases (BENCHMARKS.md): the seed case at 35 and 80 km/h, ballasted, FRA class 6 (seed 1,
 sampled at 0.1 m), Hertz contact; a viaduct of 10 simply supported 30 m decks with an 8-car
-train at 300 km/h; and the seed train on 1, 2 and 4 decks (track-length scaling).
+train at 300 km/h; the seed train on 1, 2 and 4 decks (track-length scaling); and the FE
+cross-check passage of ``ttbi assess`` of the seed at 80 km/h (moving forces, modal damping).
 """
 import json
 import os
@@ -27,9 +28,25 @@ def cases():
         yield f"scaling_{n}_cars", ttbi.Case(train=ttbi.Train(cars=n), irregularity=FRA6).with_speed_kmh(80.0)
 
 
+def assessment_fe_case(line_speed_kmh=80.0):
+    """The FE cross-check passage of ``ttbi assess`` of the seed (moving forces, the deck damped
+    modally up to the cut-off: C with a low-rank part), the case the assessment runs."""
+    import tempfile
+
+    import ttbi.fe.ensemble as ensemble
+    seen, prepare = [], ensemble.prepare
+    ensemble.prepare = lambda case, **kw: seen.append(case) or prepare(case, **kw)
+    try:
+        with tempfile.TemporaryDirectory() as out:
+            ttbi.assess(ttbi.Case(), line_speed_kmh, figures=False, interaction=False, out=out)
+    finally:
+        ensemble.prepare = prepare
+    return seen[-1]
+
+
 def main():
     os.makedirs(HERE, exist_ok=True)
-    for name, case in cases():
+    for name, case in [*cases(), ("assess_fe_80", assessment_fe_case())]:
         spec = ttbi.build_spec(case)
         spec["irregularity"]["x_m"] = [round(x, 6) for x in spec["irregularity"]["x_m"]]
         spec["irregularity"]["r_m"] = [float(f"{r:.9e}") for r in spec["irregularity"]["r_m"]]

@@ -4,12 +4,16 @@
 //! other (main's step), the fused step solve, and with one and two unit-load columns as further
 //! lanes; then the fused kernel's substitution alone (M and C zero: a one-entry gather per row),
 //! to show how much of the gain is the substitution's own speed. Each result is checked bit for
-//! bit against the two-pass one.
+//! bit against the two-pass one. Then the FE cross-check passage of `ttbi assess` of the seed
+//! (moving forces, the deck damped modally: C with a low-rank part; fixture assess_fe_80): the
+//! two passes (gather with the low-rank term, faer's solve, the Woodbury correction) against the
+//! fused walk and the correction, its rows in factor order and interleaved (substitution_order.rs).
 //!
 //!     cargo bench --profile fast --bench step_solve     # (cargo test --bench step_solve: a smoke run)
 use std::time::Instant;
 
 use _core::fe::assembly::Csc;
+use _core::fe::low_rank::EffectiveFactor;
 use _core::fe::newmark::{NewmarkRhs, Predictors};
 use _core::fe::sparse::Cholesky;
 use _core::fe::step_solve::StepSolve;
@@ -30,11 +34,74 @@ fn best_us(mut f: impl FnMut()) -> f64 {
     best * 1e6
 }
 
-fn main() {
-    let path = format!("{}/benches/fixtures/seed_80.json", env!("CARGO_MANIFEST_DIR"));
+/// `best_us` in blocks of 10 calls (1-2 ms on the assessment's passage): on a shared machine the
+/// best of 400 such blocks is one the scheduler did not interrupt.
+fn best_short_us(mut f: impl FnMut()) -> f64 {
+    let (blocks, calls) = if std::env::args().any(|a| a == "--bench") { (400, 10) } else { (1, 2) };
+    let mut best = f64::INFINITY;
+    for _ in 0..blocks {
+        let t0 = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        best = best.min(t0.elapsed().as_secs_f64() / calls as f64);
+    }
+    best * 1e6
+}
+
+fn load(name: &str) -> Model {
+    let path = format!("{}/benches/fixtures/{name}.json", env!("CARGO_MANIFEST_DIR"));
     let json =
         std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}; run python benches/make_fixtures.py"));
-    let model = Model::build(ModelSpec::from_json(&json).unwrap()).unwrap();
+    Model::build(ModelSpec::from_json(&json).unwrap()).unwrap()
+}
+
+fn main() {
+    seed();
+    modally_damped();
+}
+
+/// The assessment's moving-force passage: C has a low-rank part.
+fn modally_damped() {
+    let model = load("assess_fe_80");
+    let n = model.n_dof();
+    let nm = newmark_of(&model);
+    let lr = model.infra.c_low_rank.clone();
+    let op = NewmarkRhs::new(&model.infra.m, &model.infra.c).with_low_rank(lr.clone());
+    let mut fact = EffectiveFactor::new(n, &effective_triplets(&model, &nm), &lr, nm.a1, "K̂").unwrap();
+    let state = |f: f64| -> Vec<f64> { (0..n).map(|i| (i as f64 * f).sin() * 1e-3).collect() };
+    let mut q = Predictors::default();
+    q.set(&nm, &state(0.37), &state(0.17), &state(0.07));
+    let (mut y, mut x) = (vec![0.0; n], vec![0.0; n]);
+    let two = best_short_us(|| {
+        op.gather_predictors(&q, 1, &mut y);
+        fact.solve_in_place(&mut y);
+    });
+    let mut plain = StepSolve::new(fact.sparse(), &op).unwrap().in_factor_order();
+    let in_order = best_short_us(|| {
+        plain.solve(&q, &mut x);
+        fact.correct(&mut x, 1);
+    });
+    assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()), "fused (factor order) = the two passes");
+    let mut fused = StepSolve::new(fact.sparse(), &op).unwrap();
+    let one = best_short_us(|| {
+        fused.solve(&q, &mut x);
+        fact.correct(&mut x, 1);
+    });
+    assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()), "fused (interleaved) = the two passes");
+    println!(
+        "assessment's FE passage (moving forces, modal damping of rank {}): {n} DOFs, {} entries of M and C, {} of L",
+        lr.terms.len(),
+        op.nnz(),
+        fact.factor_nnz()
+    );
+    println!("gather, solve, correction   {two:7.2} us");
+    println!("fused, factor order         {in_order:7.2} us  {:.2}x", in_order / two);
+    println!("fused, interleaved          {one:7.2} us  {:.2}x", one / two);
+}
+
+fn seed() {
+    let model = load("seed_80");
     let n = model.n_dof();
     let nm = newmark_of(&model);
     let op = NewmarkRhs::new(&model.infra.m, &model.infra.c);

@@ -187,6 +187,13 @@ impl EffectiveFactor {
     /// lane's correction is the arithmetic of `solve_in_place`, so a lane's bits are its own.
     pub fn solve_many_in_place(&mut self, x: &mut [f64], k: usize) {
         self.chol.solve_many_in_place(x, k);
+        self.correct(x, k);
+    }
+
+    /// x ← K̂⁻¹ K̂_s x for k interleaved lanes: what the solves apply after the sparse solve
+    /// (none without a low-rank part or update), for a kernel that substitutes with `sparse`
+    /// itself (step_solve.rs).
+    pub fn correct(&mut self, x: &mut [f64], k: usize) {
         for wb in [&mut self.woodbury, &mut self.update].into_iter().flatten() {
             for m in 0..k {
                 wb.correct_lane(x, k, m);
@@ -198,9 +205,9 @@ impl EffectiveFactor {
         self.chol.factor_nnz()
     }
 
-    /// The sparse factor when it is the whole of K̂ (no low-rank part).
-    pub(crate) fn sparse_only(&self) -> Option<&Cholesky> {
-        self.woodbury.is_none().then_some(&self.chol)
+    /// The factor of the sparse part K̂_s (the whole of K̂ without a low-rank part or update).
+    pub fn sparse(&self) -> &Cholesky {
+        &self.chol
     }
 }
 
@@ -217,6 +224,13 @@ impl Woodbury {
                 continue;
             }
             let zj = &self.z[j * self.n..(j + 1) * self.n];
+            if k == 1 {
+                // (The same operations, contiguous: vectorised.)
+                for (yv, &zv) in y[..self.n].iter_mut().zip(zj) {
+                    *yv -= zv * s;
+                }
+                continue;
+            }
             for (i, &zv) in zj.iter().enumerate() {
                 y[i * k + m] -= zv * s;
             }

@@ -18,4 +18,5 @@ pub mod sparse;
 pub mod statics;
 pub mod step_solve;
 pub mod stepper;
+pub mod substitution_order;
 pub mod vehicle;

@@ -303,10 +303,10 @@ impl NewmarkRhs {
         self.col_idx.len()
     }
 
-    /// M and C by rows (row_ptr, col_idx, M's values, C's values: the gather's order), or
-    /// None with a low-rank part of C (which the rows leave out).
-    pub(crate) fn rows(&self) -> Option<Rows<'_>> {
-        self.low_rank.is_empty().then_some((&self.row_ptr, &self.col_idx, &self.m, &self.c))
+    /// M and C by rows (row_ptr, col_idx, M's values, C's values: the gather's order), and C's
+    /// low-rank part (which the rows leave out).
+    pub(crate) fn rows(&self) -> (Rows<'_>, &LowRank) {
+        ((&self.row_ptr, &self.col_idx, &self.m, &self.c), &self.low_rank)
     }
 }
 

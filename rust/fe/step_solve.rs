@@ -24,15 +24,38 @@
 //! from that row, then scales by the reciprocal of the diagonal as faer does; the backward
 //! substitution is faer's (each column's entries in reverse storage order). Tested below
 //! against the two passes, bit for bit, on every ISA.
+//!
+//! The rows are taken in the order of substitution_order.rs (two independent chains of the
+//! elimination tree interleaved; each row's operations unchanged, so the same bits), and a
+//! low-rank part of C (modal damping) is added to each row's gather as the two-pass path adds
+//! it; its Woodbury correction follows the walk (`EffectiveFactor::correct`). Measured on the
+//! seed's moving-force passage of the assessment (8 958 DOFs, 45 070 entries of M and C, 27 832
+//! of L, C of rank 3; the step solve in one process, best of 400 × 10 calls, load 4–5):
+//! gather, faer's solve and the correction 133–138 µs; this walk in factor order and the
+//! correction 126–144 µs, interleaved 108–113 µs.
+use crate::fe::low_rank::Term;
 use crate::fe::newmark::{NewmarkRhs, Predictors};
 use crate::fe::simd::{multiversion, Isa};
 use crate::fe::sparse::Cholesky;
 
-/// The fused step solve for one right-hand side (a run alone). Built from the factor of K̂ and
-/// the Newmark right-hand-side operator; only for a sparse K̂ without a low-rank part (a
-/// low-rank C adds a term to both: the two-pass path is used then).
+/// The fused step solve for one right-hand side (a run alone). Built from the factor of K̂'s
+/// sparse part and the Newmark right-hand-side operator. With a low-rank part of C (modal
+/// damping, low_rank.rs) its term C_lr q₂ is added to each row inside the walk as
+/// `NewmarkRhs::gather_predictors` adds it, and the result is the sparse solve: the caller
+/// applies `EffectiveFactor::correct` after it, as `EffectiveFactor::solve_in_place` does.
 pub struct StepSolve {
     n: usize,
+    /// The factor rows in the order the forward substitution takes them, the backward one in
+    /// reverse (substitution_order.rs: two independent chains interleaved, the same bits).
+    order: Vec<u32>,
+    /// C's low-rank terms, and per factor row the (term, u_i) of the terms non-zero there, in
+    /// term order (the order `LowRank::mul_add_lane` adds them in).
+    lr_terms: Vec<Term>,
+    lr_ptr: Vec<u32>,
+    lr_term: Vec<u32>,
+    lr_u: Vec<f64>,
+    /// d_j (u_jᵀ q₂) of the step, per term.
+    lr_s: Vec<f64>,
     /// Rows of L strictly below the diagonal (factor order), columns increasing.
     fwd_ptr: Vec<u32>,
     fwd_col: Vec<u32>,
@@ -65,13 +88,20 @@ const NONE: u32 = u32::MAX;
 pub const MAX_COLUMNS: usize = 2;
 
 impl StepSolve {
-    /// None when K̂ or C has a low-rank part (then `factor` is not K̂'s whole factor) or the
+    /// `factor` is the factor of K̂'s sparse part (`EffectiveFactor::sparse`). None when the
     /// sizes do not fit u32 indices.
     pub fn new(factor: &Cholesky, rhs: &NewmarkRhs) -> Option<StepSolve> {
         let (col_ptr, row_idx, values, perm) = factor.parts();
-        let (row_ptr, col_idx, m, c) = rhs.rows()?;
+        let ((row_ptr, col_idx, m, c), low_rank) = rhs.rows();
         let n = factor.n();
-        if rhs.n != n || values.len() >= NONE as usize || col_idx.len() >= NONE as usize || n >= NONE as usize {
+        let lr_len: usize = low_rank.terms.iter().map(|t| t.dofs.len()).sum();
+        if rhs.n != n
+            || values.len() >= NONE as usize
+            || col_idx.len() >= NONE as usize
+            || n >= NONE as usize
+            || lr_len >= NONE as usize
+            || low_rank.terms.iter().any(|t| t.dofs.iter().any(|&d| d >= n) || t.dofs.len() != t.u.len())
+        {
             return None;
         }
         let u32_of = |x: usize| x as u32; // every index fits (checked above)
@@ -113,8 +143,35 @@ impl StepSolve {
             }
             rhs_ptr.push(u32_of(rhs_col.len()));
         }
+        let inv = {
+            let mut inv = vec![0u32; n];
+            for (i, &p) in perm.iter().enumerate() {
+                inv[p] = u32_of(i);
+            }
+            inv
+        };
+        // The low-rank terms by factor row: (row, term, u) stably sorted by row keeps, for each
+        // row, the terms in their order.
+        let mut lr: Vec<(u32, u32, f64)> = Vec::with_capacity(lr_len);
+        for (j, t) in low_rank.terms.iter().enumerate() {
+            lr.extend(t.dofs.iter().zip(&t.u).map(|(&d, &u)| (inv[d], u32_of(j), u)));
+        }
+        lr.sort_by_key(|e| e.0);
+        let mut lr_ptr = vec![0u32; n + 1];
+        for e in &lr {
+            lr_ptr[e.0 as usize + 1] += 1;
+        }
+        for i in 0..n {
+            lr_ptr[i + 1] += lr_ptr[i];
+        }
         Some(StepSolve {
             n,
+            order: crate::fe::substitution_order::interleaved(col_ptr, row_idx),
+            lr_terms: low_rank.terms.clone(),
+            lr_ptr,
+            lr_term: lr.iter().map(|e| e.1).collect(),
+            lr_u: lr.iter().map(|e| e.2).collect(),
+            lr_s: vec![0.0; low_rank.terms.len()],
             fwd_ptr,
             fwd_col,
             fwd_val,
@@ -127,17 +184,19 @@ impl StepSolve {
             rhs_m,
             rhs_c,
             perm: perm.iter().map(|&p| u32_of(p)).collect(),
-            inv: {
-                let mut inv = vec![0u32; n];
-                for (i, &p) in perm.iter().enumerate() {
-                    inv[p] = u32_of(i);
-                }
-                inv
-            },
+            inv,
             load_at: vec![NONE; n],
             loads: Vec::new(),
             work: vec![0.0; n],
         })
+    }
+
+    /// The same walk with the rows in factor order (for benches/step_solve.rs: what the
+    /// interleaving gains; the same bits).
+    #[doc(hidden)]
+    pub fn in_factor_order(mut self) -> StepSolve {
+        self.order = (0..self.n as u32).collect();
+        self
     }
 
     /// The step's prescribed loads, cleared (before `load`).
@@ -170,6 +229,11 @@ impl StepSolve {
         let n = self.n;
         assert!(q.q1.len() == n && q.q2.len() == n && x.len() == n, "step solve: n");
         assert!(self.loads.iter().all(|&(d, _)| d < n), "step solve: a load's DOF");
+        // C_lr q₂'s scalars d_j (u_jᵀ q₂), as `LowRank::mul_add_lane` computes them (a = 1).
+        for (s, t) in self.lr_s.iter_mut().zip(&self.lr_terms) {
+            let dot: f64 = t.dofs.iter().zip(&t.u).map(|(&i, &u)| u * q.q2[i]).sum();
+            *s = 1.0 * t.d * dot;
+        }
         // Stable: loads on one DOF keep their order.
         self.loads.sort_by_key(|&(d, _)| d);
         for (p, &(d, _)) in self.loads.iter().enumerate() {
@@ -228,17 +292,22 @@ fn solve_one(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
     // SAFETY: built in `new` from a factor and an operator of order n: every pointer array has
     // n + 1 non-decreasing entries ending at its arrays' length, every column, row and perm
     // index is < n (the factor's layout is checked in `Cholesky::factor`, the operator's in
-    // `NewmarkRhs::new`); every load's DOF is < n (asserted in `solve`), and load_at marks only
-    // DOFs of `loads`. q1, q2, w and x have length n.
+    // `NewmarkRhs::new`), `order` is a permutation of 0..n (`interleaved`), every low-rank
+    // term index is < lr_s.len() (checked in `new`); every load's DOF is < n (asserted in
+    // `solve`), and load_at marks only DOFs of `loads`. q1, q2, w and x have length n.
     unsafe {
         let at = |v: &[u32], i: usize| *v.get_unchecked(i) as usize;
         // L y = P b, row by row: b's row gathered first, then the loads, then the elimination.
-        for i in 0..n {
+        for ii in 0..n {
+            let i = at(&s.order, ii);
             let r = at(&s.perm, i);
             let mut b = 0.0;
             for p in at(&s.rhs_ptr, i)..at(&s.rhs_ptr, i + 1) {
                 let j = at(&s.rhs_col, p);
                 b += s.rhs_m.get_unchecked(p) * q1.get_unchecked(j) + s.rhs_c.get_unchecked(p) * q2.get_unchecked(j);
+            }
+            for p in at(&s.lr_ptr, i)..at(&s.lr_ptr, i + 1) {
+                b += s.lr_s.get_unchecked(at(&s.lr_term, p)) * s.lr_u.get_unchecked(p);
             }
             let mut l = *s.load_at.get_unchecked(r) as usize;
             if l != NONE as usize {
@@ -253,7 +322,8 @@ fn solve_one(s: &mut StepSolve, q: &Predictors, x: &mut [f64]) {
             *w.get_unchecked_mut(i) = b * s.diag_inv.get_unchecked(i);
         }
         // Lᵀ z = y, column by column from the last; z scattered back to the original order.
-        for j in (0..n).rev() {
+        for jj in (0..n).rev() {
+            let j = at(&s.order, jj);
             let mut acc = 0.0;
             for p in at(&s.bwd_ptr, j)..at(&s.bwd_ptr, j + 1) {
                 acc += s.bwd_val.get_unchecked(p) * w.get_unchecked(at(&s.bwd_row, p));
@@ -278,17 +348,22 @@ fn solve_kernel<const L: usize>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]
     // SAFETY: built in `new` from a factor and an operator of order n: every pointer array has
     // n + 1 non-decreasing entries ending at its arrays' length, every column, row and perm
     // index is < n (the factor's layout is checked in `Cholesky::factor`, the operator's in
-    // `NewmarkRhs::new`); every load's DOF is < n (asserted in `solve`), and load_at marks only
-    // DOFs of `loads`. q1, q2 and x have length n, w n·L and cols n·(L − 1) (asserted above).
+    // `NewmarkRhs::new`), `order` is a permutation of 0..n (`interleaved`), every low-rank
+    // term index is < lr_s.len() (checked in `new`); every load's DOF is < n (asserted in
+    // `solve`), and load_at marks only DOFs of `loads`. q1, q2 and x have length n, w n·L and cols n·(L − 1) (asserted above).
     unsafe {
         let at = |v: &[u32], i: usize| *v.get_unchecked(i) as usize;
         // L y = P b, row by row: b's row gathered first, then the loads, then the elimination.
-        for i in 0..n {
+        for ii in 0..n {
+            let i = at(&s.order, ii);
             let r = at(&s.perm, i);
             let mut b = [0.0f64; L];
             for p in at(&s.rhs_ptr, i)..at(&s.rhs_ptr, i + 1) {
                 let j = at(&s.rhs_col, p);
                 b[0] += s.rhs_m.get_unchecked(p) * q1.get_unchecked(j) + s.rhs_c.get_unchecked(p) * q2.get_unchecked(j);
+            }
+            for p in at(&s.lr_ptr, i)..at(&s.lr_ptr, i + 1) {
+                b[0] += s.lr_s.get_unchecked(at(&s.lr_term, p)) * s.lr_u.get_unchecked(p);
             }
             let mut l = *s.load_at.get_unchecked(r) as usize;
             if l != NONE as usize {
@@ -314,7 +389,8 @@ fn solve_kernel<const L: usize>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]
             }
         }
         // Lᵀ z = y, column by column from the last; z scattered back to the original order.
-        for j in (0..n).rev() {
+        for jj in (0..n).rev() {
+            let j = at(&s.order, jj);
             let mut acc = [0.0f64; L];
             for p in at(&s.bwd_ptr, j)..at(&s.bwd_ptr, j + 1) {
                 let (v, r) = (*s.bwd_val.get_unchecked(p), at(&s.bwd_row, p));
@@ -340,6 +416,7 @@ fn solve_kernel<const L: usize>(s: &mut StepSolve, q: &Predictors, x: &mut [f64]
 mod tests {
     use super::*;
     use crate::fe::assembly::Csc;
+    use crate::fe::low_rank::{EffectiveFactor, LowRank, Term};
     use crate::fe::newmark::Newmark;
 
     #[test]
@@ -372,18 +449,38 @@ mod tests {
                 }
             }
         }
-        let mut chol = Cholesky::factor(n, &tk, "test").unwrap();
         let op = NewmarkRhs::new(&Csc::from_triplets(n, &tm), &Csc::from_triplets(n, &tc));
         let nm = Newmark::new(1e-3, 0.25, 0.5);
+        // Without a low-rank part, and with one of three terms overlapping on some DOFs (each
+        // DOF's terms added in term order) and a zero term.
+        let lr = LowRank {
+            terms: vec![
+                Term { dofs: vec![1, 2, 40, 41], u: vec![1.0, 0.5, -0.3, 0.25], d: 2.0 },
+                Term { dofs: vec![2, 3, 41, 80], u: vec![-0.7, 0.2, 1.1, 0.9], d: 0.6 },
+                Term { dofs: vec![5, 6], u: vec![0.4, 0.4], d: 0.0 },
+            ],
+        };
+        for low_rank in [LowRank::default(), lr] {
+            let op = op.clone().with_low_rank(low_rank.clone());
+            let mut fact = EffectiveFactor::new(n, &tk, &low_rank, nm.a1, "test").unwrap();
+            check(&op, &mut fact, &nm, n, !low_rank.is_empty());
+        }
+    }
+
+    /// The fused solve (then `EffectiveFactor::correct`) against `gather_predictors`, the loads
+    /// and `EffectiveFactor::solve_in_place`, bit for bit, on every ISA; the columns as lanes
+    /// against solves of e_d alone.
+    fn check(op: &NewmarkRhs, fact: &mut EffectiveFactor, nm: &Newmark, n: usize, low_rank: bool) {
         let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 1e-3).collect();
         let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 1e-2).collect();
         let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.07).sin()).collect();
         let mut q = Predictors::default();
-        q.set(&nm, &u, &v, &a);
+        q.set(nm, &u, &v, &a);
         // Loads: none, one, two on one DOF (order matters), several DOFs.
         let cases: [&[(usize, f64)]; 4] =
             [&[], &[(5, 1.5e3)], &[(7, 1e5), (7, -3.3e-3), (2, 0.7)], &[(80, 1.0), (0, 2.0), (40, -9e4), (80, 1e-9)]];
-        let mut fused = StepSolve::new(&chol, &op).unwrap();
+        let mut fused = StepSolve::new(fact.sparse(), op).unwrap();
+        assert_eq!(fused.order.len(), n);
         for isa in Isa::available() {
             for loads in cases {
                 let mut want = vec![0.0; n];
@@ -391,26 +488,33 @@ mod tests {
                 for &(d, s) in loads {
                     want[d] -= s;
                 }
-                chol.solve_in_place(&mut want);
+                fact.solve_in_place(&mut want);
                 fused.clear_loads();
                 for &(d, s) in loads {
                     fused.load(d, s);
                 }
                 let mut got = vec![f64::NAN; n];
                 fused.solve_with(isa, &q, &mut got);
+                fact.correct(&mut got, 1);
                 for i in 0..n {
-                    assert_eq!(got[i].to_bits(), want[i].to_bits(), "{isa:?}, loads {loads:?}, row {i}");
+                    assert_eq!(
+                        got[i].to_bits(),
+                        want[i].to_bits(),
+                        "{isa:?}, low rank {low_rank}, loads {loads:?}, row {i}"
+                    );
                 }
                 // With one and two unit-load columns as further lanes: the step's lane unchanged,
                 // each column that of a solve of e_d alone.
                 for dofs in [&[17usize][..], &[80, 0], &[3, 3]] {
                     let (mut got2, mut cols) = (vec![f64::NAN; n], Vec::new());
                     fused.solve_and_columns_with(isa, &q, &mut got2, dofs, &mut cols);
+                    fact.correct(&mut got2, 1);
+                    fact.correct(&mut cols, dofs.len());
                     assert!(got2.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{isa:?} {dofs:?}");
                     for (m, &d) in dofs.iter().enumerate() {
                         let mut e = vec![0.0; n];
                         e[d] = 1.0;
-                        chol.solve_in_place(&mut e);
+                        fact.solve_in_place(&mut e);
                         for i in 0..n {
                             assert_eq!(
                                 cols[i * dofs.len() + m].to_bits(),
@@ -422,10 +526,5 @@ mod tests {
                 }
             }
         }
-        // A low-rank C: not fused.
-        let lr = crate::fe::low_rank::LowRank {
-            terms: vec![crate::fe::low_rank::Term { dofs: vec![1, 2], u: vec![1.0, 0.5], d: 2.0 }],
-        };
-        assert!(StepSolve::new(&chol, &op.clone().with_low_rank(lr)).is_none());
     }
 }

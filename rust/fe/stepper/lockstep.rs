@@ -273,11 +273,11 @@ impl<'a> Ensemble<'a> {
     }
 
     /// The fused step solve of a run alone (built on the first step with one lane), or None
-    /// when K̂ has a low-rank part.
+    /// when the sizes do not fit its indices.
     fn step_solve(&mut self) -> Option<&mut StepSolve> {
         if self.fused.is_none() && !self.fused_tried {
             self.fused_tried = true;
-            self.fused = self.shared.fact.sparse_only().and_then(|f| StepSolve::new(f, &self.shared.rhs_op));
+            self.fused = StepSolve::new(self.shared.fact.sparse(), &self.shared.rhs_op);
         }
         self.fused.as_mut()
     }
@@ -298,10 +298,14 @@ impl<'a> Ensemble<'a> {
             // A column the front wheel will need, as a further lane of this solve: about 1.1 µs
             // against about 7 µs as one of a batch of 8 (2 solves) on the seed case.
             self.members[0].columns_ahead(&self.shared.cache, 1, &mut self.ahead);
+            // (The fused walk solves with K̂'s sparse part: a low-rank part's correction after it.)
             if self.ahead.is_empty() {
                 fused.solve(&self.q, &mut self.rhs);
+                self.shared.fact.correct(&mut self.rhs, 1);
             } else {
                 fused.solve_and_columns(&self.q, &mut self.rhs, &self.ahead, &mut self.ahead_cols);
+                self.shared.fact.correct(&mut self.rhs, 1);
+                self.shared.fact.correct(&mut self.ahead_cols, self.ahead.len());
                 self.shared.cache.store(&self.ahead, &self.ahead_cols);
             }
         } else {
