@@ -119,6 +119,9 @@ fn seed() {
     });
     let one = best_us(|| fused.solve(&q, &mut x));
     assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()), "fused = gather then solve");
+    let mut plain = StepSolve::new(&chol, &op).unwrap().in_factor_order();
+    let in_order = best_us(|| plain.solve(&q, &mut x));
+    assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()), "fused in factor order = gather then solve");
     let (d1, d2) = (n / 3, n / 3 + 1);
     let plus1 = best_us(|| fused.solve_and_columns(&q, &mut x, &[d1], &mut cols));
     let plus2 = best_us(|| fused.solve_and_columns(&q, &mut x, &[d1, d2], &mut cols));
@@ -130,6 +133,7 @@ fn seed() {
     println!("faer solve (the floor)      {solve:7.2} us");
     println!("gather, then solve          {both:7.2} us  {:.2}x the floor", both / solve);
     println!("fused step solve            {one:7.2} us  {:.2}x", one / solve);
+    println!("  its rows in factor order  {in_order:7.2} us  {:.2}x", in_order / solve);
     println!("  + 1 column as a lane      {plus1:7.2} us  {:.2}x", plus1 / solve);
     println!("  + 2 columns as lanes      {plus2:7.2} us  {:.2}x", plus2 / solve);
     println!("its substitution alone     {subst:7.2} us  {:.2}x", subst / solve);

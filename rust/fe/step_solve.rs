@@ -30,9 +30,9 @@
 //! low-rank part of C (modal damping) is added to each row's gather as the two-pass path adds
 //! it; its Woodbury correction follows the walk (`EffectiveFactor::correct`). Measured on the
 //! seed's moving-force passage of the assessment (8 958 DOFs, 45 070 entries of M and C, 27 832
-//! of L, C of rank 3; the step solve in one process, best of 400 × 10 calls, load 4–5):
-//! gather, faer's solve and the correction 133–138 µs; this walk in factor order and the
-//! correction 126–144 µs, interleaved 108–113 µs.
+//! of L, C of rank 3; `cargo bench --bench step_solve`, one process, best of 400 × 10 calls, load
+//! 4.8): gather, faer's solve and the correction 127.9 µs; this walk in factor order and the
+//! correction 116.9 µs, interleaved 103.8 µs (0.81x).
 use crate::fe::low_rank::Term;
 use crate::fe::newmark::{NewmarkRhs, Predictors};
 use crate::fe::simd::{multiversion, Isa};
