@@ -63,52 +63,94 @@ pub(super) struct ProbeView {
     pub(super) headroom: [f64; 2],
 }
 
-pub(super) fn dense(c: &Csc) -> DMatrix<f64> {
-    let mut a = DMatrix::zeros(c.n, c.n);
-    for j in 0..c.n {
-        for p in c.col_ptr[j]..c.col_ptr[j + 1] {
-            a[(c.row_idx[p], j)] += c.val[p];
+/// A block matrix's interior × interior and interior × boundary parts, dense (`at`: each block
+/// row's (interior?, index among its kind)).
+fn split(a: &Csc, at: &[(bool, usize)], ni: usize, nb: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (mut ii, mut ib) = (DMatrix::zeros(ni, ni), DMatrix::zeros(ni, nb));
+    for j in 0..a.n {
+        let (j_in, jj) = at[j];
+        for p in a.col_ptr[j]..a.col_ptr[j + 1] {
+            let (i_in, i) = at[a.row_idx[p]];
+            if i_in {
+                if j_in {
+                    ii[(i, jj)] += a.val[p];
+                } else {
+                    ib[(i, jj)] += a.val[p];
+                }
+            }
         }
     }
-    a
+    (ii, ib)
 }
 
-fn sub(a: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows.len(), cols.len(), |i, j| a[(rows[i], cols[j])])
+/// Tᵀ (A + Σ d u uᵀ) T, symmetrised: A T formed column by column from the sparse A, the
+/// low-rank terms as rank-one updates of their reduced vectors Tᵀ u.
+fn reduce(a: &Csc, t: &DMatrix<f64>, lr: Option<&LowRank>) -> DMatrix<f64> {
+    let (n, s) = (t.nrows(), t.ncols());
+    let mut at = DMatrix::zeros(n, s);
+    for j in 0..s {
+        let (tj, mut out) = (t.column(j), at.column_mut(j));
+        a.mul_add(1.0, tj.as_slice(), out.as_mut_slice());
+    }
+    let mut y = t.tr_mul(&at);
+    drop(at);
+    for term in lr.map(|l| l.terms.as_slice()).unwrap_or_default() {
+        let w: Vec<f64> =
+            (0..s).map(|c| term.dofs.iter().zip(&term.u).map(|(&i, &ui)| ui * t[(i, c)]).sum()).collect();
+        for (j, &wj) in w.iter().enumerate() {
+            for (i, &wi) in w.iter().enumerate() {
+                y[(i, j)] += term.d * wi * wj;
+            }
+        }
+    }
+    let yt = y.transpose();
+    y += yt;
+    y *= 0.5;
+    y
 }
 
 impl Reduced {
     /// The basis of a block with matrices (m, k, c + lr) and boundary rows `bnd`: every
     /// fixed-interface mode (dense: a block is a few hundred DOFs; once per kind of block).
+    /// Memory: the dense n × n intermediates are dropped as soon as they are used and the reduced
+    /// products are formed from the sparse matrices (X T column by column), so at most about
+    /// five are alive at once; measured (heaptrack, 64 × 30 m, the approach track's block of
+    /// 1 140 DOFs) 170 MiB alive at this function's peak when every dense copy of M, K, C and
+    /// each product's transposes were held.
     pub(super) fn new(m: &Csc, k: &Csc, c: &Csc, lr: &LowRank, bnd: &[usize]) -> Result<Reduced> {
         let n = m.n;
-        let (md, kd) = (dense(m), dense(k));
-        let mut cd = dense(c);
-        for t in &lr.terms {
-            for (&i, &ui) in t.dofs.iter().zip(&t.u) {
-                for (&j, &uj) in t.dofs.iter().zip(&t.u) {
-                    cd[(i, j)] += t.d * ui * uj;
-                }
-            }
-        }
         let inner: Vec<usize> = (0..n).filter(|i| bnd.binary_search(i).is_err()).collect();
         let nb = bnd.len();
+        let ni = inner.len();
         let bad = |what: &str| TtbiError::Factorization(format!("moving window's tail: a block's {what}"));
-        let k_ii = sub(&kd, &inner, &inner);
+        // Block row → its index among the interior (or the boundary).
+        let mut at = vec![(false, 0usize); n];
+        for (a, &ia) in inner.iter().enumerate() {
+            at[ia] = (true, a);
+        }
+        for (i, &b) in bnd.iter().enumerate() {
+            at[b] = (false, i);
+        }
+        let (k_ii, k_ib) = split(k, &at, ni, nb);
         let psi = -k_ii
             .clone()
             .cholesky()
             .ok_or_else(|| bad("interior stiffness is not positive definite"))?
-            .solve(&sub(&kd, &inner, bnd));
-        let m_ii = sub(&md, &inner, &inner);
-        let l = m_ii.clone().cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
+            .solve(&k_ib);
+        drop(k_ib);
+        let (m_ii, _) = split(m, &at, ni, nb);
+        let l = m_ii.cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
         let x = l.solve_lower_triangular(&k_ii).ok_or_else(|| bad("mass factor is singular"))?;
+        drop(k_ii);
         let mut a = l.solve_lower_triangular(&x.transpose()).ok_or_else(|| bad("mass factor is singular"))?;
+        drop(x);
         a = (&a + a.transpose()) * 0.5;
         let eig = nalgebra::SymmetricEigen::new(a);
-        let mut kept: Vec<usize> = (0..inner.len()).collect();
+        let mut kept: Vec<usize> = (0..ni).collect();
         kept.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-        let y = DMatrix::from_fn(inner.len(), kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
+        let omega: Vec<f64> = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+        let y = DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
+        drop(eig);
         let phi = l.transpose().solve_upper_triangular(&y).ok_or_else(|| bad("mass factor is singular"))?;
         let r = kept.len();
         let mut t = DMatrix::zeros(n, nb + r);
@@ -123,8 +165,10 @@ impl Reduced {
                 t[(ia, nb + j)] = phi[(a, j)];
             }
         }
+        drop(phi);
         // P: Φᵀ M_II = (L Y)ᵀ (Φ = L⁻ᵀ Y, Y orthonormal).
         let pm = (&l * &y).transpose();
+        drop((l, y));
         let pmpsi = &pm * &psi;
         let mut p = DMatrix::zeros(nb + r, n);
         for (i, &b) in bnd.iter().enumerate() {
@@ -138,11 +182,10 @@ impl Reduced {
                 p[(nb + j, b)] = -pmpsi[(j, i)];
             }
         }
-        let red = |x: &DMatrix<f64>| {
-            let y = t.transpose() * x * &t;
-            (&y + y.transpose()) * 0.5
-        };
-        let (mut m, c, k) = (red(&md), red(&cd), red(&kd));
+        drop(pm);
+        let mut m = reduce(m, &t, None);
+        let c = reduce(c, &t, Some(lr));
+        let k = reduce(k, &t, None);
         // Φᵀ M_II Φ = I (Φ = L⁻ᵀ Y, Y orthonormal): the product rounds to within ~1e-13 of I;
         // set to I exactly (when within `MODE_MASS_SNAP`), so that the tail's product by M skips
         // the modes' block (tail/system.rs).
@@ -156,7 +199,6 @@ impl Reduced {
                 }
             }
         }
-        let omega = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
         Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega })
     }
 
