@@ -95,8 +95,7 @@ fn reduce(a: &Csc, t: &DMatrix<f64>, lr: Option<&LowRank>) -> DMatrix<f64> {
     let mut y = t.tr_mul(&at);
     drop(at);
     for term in lr.map(|l| l.terms.as_slice()).unwrap_or_default() {
-        let w: Vec<f64> =
-            (0..s).map(|c| term.dofs.iter().zip(&term.u).map(|(&i, &ui)| ui * t[(i, c)]).sum()).collect();
+        let w: Vec<f64> = (0..s).map(|c| term.dofs.iter().zip(&term.u).map(|(&i, &ui)| ui * t[(i, c)]).sum()).collect();
         for (j, &wj) in w.iter().enumerate() {
             for (i, &wi) in w.iter().enumerate() {
                 y[(i, j)] += term.d * wi * wj;
@@ -132,11 +131,8 @@ impl Reduced {
             at[b] = (false, i);
         }
         let (k_ii, k_ib) = split(k, &at, ni, nb);
-        let psi = -k_ii
-            .clone()
-            .cholesky()
-            .ok_or_else(|| bad("interior stiffness is not positive definite"))?
-            .solve(&k_ib);
+        let psi =
+            -k_ii.clone().cholesky().ok_or_else(|| bad("interior stiffness is not positive definite"))?.solve(&k_ib);
         drop(k_ib);
         let (m_ii, _) = split(m, &at, ni, nb);
         let l = m_ii.cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
