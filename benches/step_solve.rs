@@ -20,24 +20,20 @@ use _core::fe::step_solve::StepSolve;
 use _core::fe::stepper::{effective_triplets, newmark_of};
 use _core::{Model, ModelSpec};
 
-fn best_us(mut f: impl FnMut()) -> f64 {
-    // `cargo test --all-targets` runs this once as a smoke test (no --bench argument).
-    let (blocks, calls) = if std::env::args().any(|a| a == "--bench") { (30, 200) } else { (1, 2) };
-    let mut best = f64::INFINITY;
-    for _ in 0..blocks {
-        let t0 = Instant::now();
-        for _ in 0..calls {
-            f();
-        }
-        best = best.min(t0.elapsed().as_secs_f64() / calls as f64);
-    }
-    best * 1e6
+fn best_us(f: impl FnMut()) -> f64 {
+    best_in_blocks(30, 200, f)
 }
 
 /// `best_us` in blocks of 10 calls (1-2 ms on the assessment's passage): on a shared machine the
 /// best of 400 such blocks is one the scheduler did not interrupt.
-fn best_short_us(mut f: impl FnMut()) -> f64 {
-    let (blocks, calls) = if std::env::args().any(|a| a == "--bench") { (400, 10) } else { (1, 2) };
+fn best_short_us(f: impl FnMut()) -> f64 {
+    best_in_blocks(400, 10, f)
+}
+
+/// The least time per call (µs) over `blocks` blocks of `calls` calls each; `cargo test
+/// --all-targets` runs this once as a smoke test (no --bench argument: 1 block of 2 calls).
+fn best_in_blocks(blocks: usize, calls: usize, mut f: impl FnMut()) -> f64 {
+    let (blocks, calls) = if std::env::args().any(|a| a == "--bench") { (blocks, calls) } else { (1, 2) };
     let mut best = f64::INFINITY;
     for _ in 0..blocks {
         let t0 = Instant::now();

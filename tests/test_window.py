@@ -13,27 +13,16 @@ so the comparison is of the truncation alone.
 from __future__ import annotations
 
 import json
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from window_common import SOLVER, _quiet  # noqa: F401 (an autouse fixture)
+from window_common import summary_peaks as _peaks
 
 import ttbi
 from ttbi import _core
 from ttbi.fe.simulate import prepare, window_report
-
-SOLVER = dict(approach_m=0.5, departure_m=0.0, dt_s=2e-3, record_every=10)
-# The summary's peaks (not their times, places or wheelsets, nor counts and wall time).
-SUMMARY_PEAKS = ("midspan_max_deflection_m", "midspan_max_abs_acceleration_mps2", "max_force_N", "min_force_N",
-                 "max_abs_body_acceleration_mps2")
-
-
-@pytest.fixture(autouse=True)
-def _quiet():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ttbi.ResolutionWarning)
-        yield
 
 
 def _case(spans, window="auto", **solver):
@@ -41,16 +30,6 @@ def _case(spans, window="auto", **solver):
     return ttbi.Case(bridge=ttbi.Bridge(spans_m=tuple(spans)), solver=ttbi.Solver(**s)).with_speed_kmh(80.0)
 
 
-def _peaks(summary, path=""):
-    """(path, value) of every summary peak."""
-    if isinstance(summary, dict):
-        for k, v in summary.items():
-            yield from _peaks(v, f"{path}.{k}")
-            if k in SUMMARY_PEAKS and isinstance(v, float):
-                yield f"{path}.{k}", v
-    elif isinstance(summary, list):
-        for i, v in enumerate(summary):
-            yield from _peaks(v, f"{path}[{i}]")
 
 
 def _compare_raw(win, full):

@@ -9,25 +9,14 @@ departure cut short (a few seconds of stepping).
 """
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-import pytest
+from window_common import SOLVER, _quiet  # noqa: F401 (an autouse fixture)
 
 import ttbi
 from ttbi import _core
 from ttbi.fe.simulate import prepare
 from ttbi.files.case_toml import case_from_toml, case_to_toml
 from ttbi.schema.window import WindowMargins
-
-SOLVER = dict(approach_m=0.5, departure_m=0.0, dt_s=2e-3, record_every=10)
-
-
-@pytest.fixture(autouse=True)
-def _quiet():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ttbi.ResolutionWarning)
-        yield
 
 
 def _case(window) -> ttbi.Case:

@@ -21,6 +21,7 @@ import warnings
 import numpy as np
 import pytest
 import xarray as xr
+from window_common import summary_peaks as _peaks
 
 import ttbi
 from ttbi import _core
@@ -55,21 +56,8 @@ def _untimed(attrs: dict) -> dict:
     return out
 
 
-# The summary's peaks (not their times, places or wheelsets, nor counts and wall time).
-SUMMARY_PEAKS = ("midspan_max_deflection_m", "midspan_max_abs_acceleration_mps2", "max_force_N", "min_force_N",
-                 "max_abs_body_acceleration_mps2")
 
 
-def _peaks(summary, path=""):
-    """(path, value) of every summary peak."""
-    if isinstance(summary, dict):
-        for k, v in summary.items():
-            yield from _peaks(v, f"{path}.{k}")
-            if k in SUMMARY_PEAKS and isinstance(v, float):
-                yield f"{path}.{k}", v
-    elif isinstance(summary, list):
-        for i, v in enumerate(summary):
-            yield from _peaks(v, f"{path}[{i}]")
 
 
 @pytest.fixture(scope="module")
