@@ -4,7 +4,7 @@ use crate::error::{invalid, Result};
 use crate::fe::beam;
 use crate::fe::deck::mesh::{self, sleeper_positions, MERGE_FRACTION};
 use crate::fe::deck::{section_functionals, Deck};
-use crate::spec::{train_axle_offsets, LayerSpec, ModelSpec};
+use crate::spec::{train_axle_offsets, LayerSpec, ModelSpec, LOAD_RAMP_M};
 
 /// A linear functional Σ c_k u[d_k] of the infrastructure displacement vector.
 pub use crate::fe::deck::Functional;
@@ -86,6 +86,9 @@ pub struct Layout {
     pub axle_offsets: Vec<f64>,
     /// Travel of the front axle over the run (m), without free vibration.
     pub travel_m: f64,
+    /// On a track laid beyond the decks (track.laid_beyond_decks_m): its running surface's
+    /// ends (m), where the axles' loads are taken up and given back (`load_fraction`).
+    pub load_zone: Option<(f64, f64)>,
 }
 
 /// A sleeper while the layout is built: its x (m), the deck node its chain ends on (deck,
@@ -113,8 +116,14 @@ impl Layout {
         // default this one) from its start to its end position: with a declared maximum, the
         // mesh does not depend on which train runs.
         let laid_for = spec.track_train_length_m();
-        let x_min = front_axle_x0 - laid_for - t.extension_m;
-        let x_max = l_total + spec.solver.departure_m + laid_for + extra + t.extension_m;
+        let (x_min, x_max) = match t.laid_beyond_decks_m {
+            // Moving forces on a track laid beyond the decks only: the axles off it carry no load.
+            Some(d) => (-d, l_total + d),
+            None => (
+                front_axle_x0 - laid_for - t.extension_m,
+                l_total + spec.solver.departure_m + laid_for + extra + t.extension_m,
+            ),
+        };
 
         // Size guard before any allocation: a typo in a length or a spacing must not exhaust memory.
         let ne_rail = t.rail_elements_per_sleeper.max(1) as f64;
@@ -327,11 +336,29 @@ impl Layout {
             rail_t,
             sleepers,
             decks,
+            load_zone: t.laid_beyond_decks_m.and_then(|_| {
+                let (first, last) = (surface.first()?, surface.last()?);
+                Some((first.x0, last.x0 + last.length))
+            }),
             surface,
             front_axle_x0,
             axle_offsets,
             travel_m,
         })
+    }
+
+    /// The fraction of its load an axle at x (m) carries: on a track laid beyond the decks,
+    /// 0 off the track and sin²(π s / 2) over its outer LOAD_RAMP_M at either end (s from 0 at
+    /// the end to 1 a ramp inside it); 1 everywhere on a track under the whole train.
+    #[inline]
+    pub fn load_fraction(&self, x: f64) -> f64 {
+        match self.load_zone {
+            None => 1.0,
+            Some((first, last)) => {
+                let s = ((x - first).min(last - x) / LOAD_RAMP_M).clamp(0.0, 1.0);
+                (0.5 * std::f64::consts::PI * s).sin().powi(2)
+            }
+        }
     }
 
     /// The running-surface displacement at x as a functional: Σ N_i u[dof_i].

@@ -72,6 +72,11 @@ pub struct Resolved {
     pub wheel_static_load_N: Vec<f64>,
     pub vehicles: Vec<Vehicle>,
     pub wheel_travel_m: (f64, f64),
+    /// On a track laid beyond the decks (track.laid_beyond_decks_m): the running surface's ends
+    /// (m), where the axles take up and give back their loads over `load_ramp_m`; None: the
+    /// track under the whole train (every axle carries its whole load throughout).
+    pub load_zone_m: Option<(f64, f64)>,
+    pub load_ramp_m: f64,
     pub hertz_coefficient_N_per_m1_5: f64,
     /// Linear/bonded law stiffness, or the Hertz tangent at the static load, per contact wheel.
     pub contact_stiffness_N_per_m: Vec<f64>,
@@ -177,6 +182,8 @@ pub fn resolve(m: &Model) -> Resolved {
         wheel_static_load_N: m.static_wheel_loads.clone(),
         vehicles,
         wheel_travel_m: m.wheel_travel_m,
+        load_zone_m: m.layout.load_zone,
+        load_ramp_m: crate::spec::LOAD_RAMP_M,
         hertz_coefficient_N_per_m1_5: m.law.hertz,
         contact_stiffness_N_per_m: m.law.stiffness.clone(),
         contact_frequency_Hz: m

@@ -112,7 +112,25 @@ pub struct TrackSpec {
     /// the bridge and this length only: every train up to it shares one infrastructure.
     #[serde(default)]
     pub max_train_length_m: Option<f64>,
+    /// Moving forces only: the track laid this far (m) before the first deck and after the
+    /// last, not under the whole train at its start and end positions; an axle carries its load
+    /// only on the track, taken up and given back over the track's outer `LOAD_RAMP_M` at either
+    /// end (`fe::layout::Layout::load_fraction`). `None`: the track under the whole train.
+    #[serde(default)]
+    pub laid_beyond_decks_m: Option<f64>,
 }
+
+/// Length (m) over which an axle takes up its load where a track laid beyond the decks starts,
+/// and gives it back where it ends (track.laid_beyond_decks_m): sin² over 20 m, about 1 s at
+/// 80 km/h, far longer than the track's own periods (< 0.1 s), so the axle's load comes on
+/// quasi-statically (tests/test_laid_track.py measures what the deck feels).
+pub const LOAD_RAMP_M: f64 = 20.0;
+
+/// Least track.laid_beyond_decks_m (m): the ramp, then 40 m of track at the axle's full load
+/// before the first deck. An axle 30 m short of a deck moves it by 2.5e-6 of its peak
+/// deflection (1.7e-5 of its peak acceleration; measured on 8 × 30 m, docs/model.md §6), and
+/// 3.5e-9 at 60 m: the load a truncated track leaves out is felt less than that.
+pub const MIN_LAID_BEYOND_DECKS_M: f64 = LOAD_RAMP_M + 40.0;
 
 impl TrackSpec {
     pub fn has_rail(&self) -> bool {

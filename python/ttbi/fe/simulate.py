@@ -64,7 +64,7 @@ def _base_spec(case: Case) -> dict:
     t, s = case.track, case.solver
     track = {f: getattr(t, f) for f in t.__dataclass_fields__ if f != "ballast_from_geometry"}
     track["ballast_mass_kg"], track["ballast_stiffness_N_per_m"] = t.ballast_mass_and_stiffness
-    for optional in ("sleeper_offset_m", "max_train_length_m"):
+    for optional in ("sleeper_offset_m", "max_train_length_m", "laid_beyond_decks_m"):
         if track[optional] is None:
             track.pop(optional)
     solver = dict(dt_s=s.dt_s, newmark_beta=s.newmark_beta, newmark_gamma=s.newmark_gamma, contact=s.contact,

@@ -102,6 +102,8 @@ class Track:
     default (None) is half a spacing, so no sleeper stands on a support; TTB-2D's layout is 0.
     ``max_train_length_m``: the longest train (first to last axle, m) the track is laid for
     (default None: the case's own); trains up to it then share one mesh (docs/model.md §6).
+    ``laid_beyond_decks_m``: moving forces only, the track laid this far (m) beyond the decks
+    instead of under the whole train; axles off it carry no load (docs/model.md §6).
     ``ballast_from_geometry``: a table of the ballast pyramid model's inputs (``ttbi.ballast``,
     the seed's eqs. 5–8); when given, its mass and stiffness replace ``ballast_mass_kg`` and
     ``ballast_stiffness_N_per_m``."""
@@ -125,6 +127,7 @@ class Track:
     under_sleeper_pad_damping_Ns_per_m: float = checked(presets.SEED_TRACK["under_sleeper_pad_damping_Ns_per_m"], "non_negative")
     extension_m: float = checked(10.0, "non_negative")
     max_train_length_m: Optional[float] = checked(None, "positive", optional=True)  # the extent is the core's rule
+    laid_beyond_decks_m: Optional[float] = checked(None, "positive", optional=True)  # the least is the core's rule
     ballast_from_geometry: Optional[Any] = None
 
     def __post_init__(self):

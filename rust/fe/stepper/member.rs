@@ -335,10 +335,20 @@ impl<'a> Member<'a> {
     /// prescribed axle loads, which the right-hand side subtracts in this order.
     pub(super) fn prescribed(&mut self, t: f64, mut out: impl FnMut(usize, f64)) {
         self.locate(t);
-        for (w, wh) in self.model.wheels.iter().enumerate() {
+        let model = self.model;
+        let ramped = model.layout.load_zone.is_some();
+        for (w, wh) in model.wheels.iter().enumerate() {
             if wh.contact.is_none() {
+                // On a track laid beyond the decks, the axle's load as it is taken up or given
+                // back (its force recorded as applied); else the load itself, the same bits.
+                let load = if ramped {
+                    self.f_all[w] = wh.load * model.layout.load_fraction(model.wheel_x(w, t));
+                    self.f_all[w]
+                } else {
+                    wh.load
+                };
                 for &(d, c) in &self.funcs[w][..self.nfun[w]] {
-                    out(d, c * wh.load);
+                    out(d, c * load);
                 }
             }
         }
