@@ -1,7 +1,7 @@
-"""The assessment's second thread (``assessment.procedure``: the static checks, the envelopes and
-the runs' table made while the FE cross-check steps): what it computes is what the assessment
-reports, in the same order; a stop or an error on either side is raised as itself and leaves no
-thread behind."""
+"""The assessment's second thread (``assessment.procedure``: what reads the deck and the trains
+alone made while the screening runs, the static checks, the envelopes and the runs' table while
+the FE cross-check steps): what it computes is what the assessment reports, in the same order; a
+stop or an error on either side is raised as itself and leaves no thread behind."""
 from __future__ import annotations
 
 import threading
@@ -27,9 +27,11 @@ def test_the_second_threads_results_are_the_assessments(monkeypatch):
     n0 = pre["freqs"]["nominal"][0][0]
     from ttbi.evaluation.checks import determinant_lengths_m
     rows = a.runs.to_dict(orient="records")
+    def row_free():  # (computed here, after the rows, in this thread)
+        return procedure._row_free_part(ttbi.Case(), pre["models"], o, 160.0, n0, pre["design"], pre["vmin"], pre["vmax"])
     enh, (lm71_c, lm71_d), (env, cat), annex_e = procedure._static_part(
         ttbi.Case(), rows, pre["models"], pre["freqs"], o, 160.0, n0, determinant_lengths_m(ttbi.Case().bridge), pre["design"],
-        (pre["vmin"], pre["vmax"]))
+        row_free)
     assert a.checks["design_enhancement"]["value"] == enh["value"]
     assert a.lm71 == lm71_d and a.annex_e == annex_e
     for k, c in lm71_c.items():
@@ -65,3 +67,28 @@ def test_an_error_of_the_second_thread_is_raised_as_itself(monkeypatch):
     with pytest.raises(CaseError, match="lm71_alpha = 9"):
         ttbi.assess(ttbi.Case(), 160.0, **QUICK)
     assert ran and not _threads()
+
+
+def test_what_reads_the_deck_alone_starts_before_the_screening_ends(monkeypatch):
+    """LM71, Annex E and the static moment envelopes are computed in the second thread, started
+    before the screening's last passage ends (they overlap it), once."""
+    import time
+    seen = []
+    real_part, real_tier = procedure._row_free_part, procedure.screen_tier
+
+    def part(*args, **kwargs):
+        seen.append(("row_free", time.perf_counter(), threading.current_thread().name))
+        return real_part(*args, **kwargs)
+
+    def tier(*args, **kwargs):
+        try:
+            return real_tier(*args, **kwargs)
+        finally:
+            seen.append(("screen_end", time.perf_counter(), threading.current_thread().name))
+    monkeypatch.setattr(procedure, "_row_free_part", part)
+    monkeypatch.setattr(procedure, "screen_tier", tier)
+    ttbi.assess(ttbi.Case(), 160.0, **QUICK)
+    (start,) = [t for t in seen if t[0] == "row_free"]
+    assert start[2].startswith("ttbi-statics")
+    assert start[1] < max(t[1] for t in seen if t[0] == "screen_end")
+    assert not _threads()

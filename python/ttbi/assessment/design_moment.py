@@ -54,8 +54,13 @@ def lm71_moment_envelope(case, statics=None) -> dict:
     worst position: ``{"moment_Nm", "section_m", "axles_m"}``. The nodes near the largest of a
     coarse pass (every fourth node) are all evaluated (the envelope is smooth and single-peaked
     on a simple span)."""
-    from ttbi.assessment.lm71 import DeckStatics, lm71_worst
+    from ttbi.assessment.lm71 import DeckStatics
     st = statics or DeckStatics(case)
+    return st.remembered(("lm71_moment_envelope",), lambda: _lm71_moment_envelope(case, st))
+
+
+def _lm71_moment_envelope(case, st) -> dict:
+    from ttbi.assessment.lm71 import lm71_worst
     xs = _span_nodes(st, case)
     ev: Dict[float, dict] = {}
 
@@ -83,6 +88,10 @@ def train_moment_envelope(case, offsets_m, loads_N, statics=None) -> dict:
     st = statics or DeckStatics(case)
     o = np.asarray(offsets_m, float)
     p = np.asarray(loads_N, float)
+    return st.remembered(("train_moment_envelope", o.tobytes(), p.tobytes()), lambda: _train_moment_envelope(case, o, p, st))
+
+
+def _train_moment_envelope(case, o, p, st) -> dict:
     b = case.bridge
     x0, L = b.span_starts_m[0], b.spans_m[0]
     best: tuple = (-np.inf, None, None)
@@ -122,6 +131,17 @@ def _train_axles(train):
     from ttbi.fe.modes import train_facts  # (the core's train facts: no model built)
     r = train_facts(train)
     return np.asarray(r["wheel_offset_m"], float), np.asarray(r["wheel_static_load_N"], float)
+
+
+def warm_design_enhancement(case, models: Dict[str, dict], statics) -> None:
+    """The static moment envelopes ``design_enhancement`` reads (every model's train, LM71),
+    into ``statics`` ahead of the rows that select among them (their values do not depend on
+    the rows)."""
+    if not models:
+        return
+    for m in models.values():
+        train_moment_envelope(case, *_train_axles(m["train"]), statics=statics)
+    lm71_moment_envelope(case, statics=statics)
 
 
 def design_enhancement(rows, case, n0, Lphi, simple, models: Optional[Dict[str, dict]] = None, statics=None) -> dict:

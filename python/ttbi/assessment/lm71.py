@@ -29,7 +29,7 @@ from __future__ import annotations
 import bisect
 import functools
 import math
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 
@@ -50,6 +50,14 @@ class DeckStatics:
         self.nodes = [self.deck.nodes_x(j) for j in range(self.deck.n_decks)]
         self._index = [{round(float(x), 9): k for k, x in enumerate(xs)} for xs in self.nodes]
         self._moment_lines: Dict[tuple, tuple] = {}  # (deck, node x): (section x, line), asked once each
+        self._remembered: Dict[tuple, Any] = {}
+
+    def remembered(self, key: tuple, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per ``key`` for this case's decks (the design moment's envelopes,
+        computed ahead of the screening's rows that select which are read: assessment.procedure)."""
+        if key not in self._remembered:
+            self._remembered[key] = compute()
+        return self._remembered[key]
 
     def node(self, deck: int, x_m: float) -> int:
         """The index of deck ``deck``'s node at ``x_m``."""

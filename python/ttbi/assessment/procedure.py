@@ -32,7 +32,7 @@ import dataclasses
 from typing import TYPE_CHECKING, Any, Callable, List, Optional
 
 from ttbi.assessment import arguments
-from ttbi.assessment.design_moment import design_enhancement
+from ttbi.assessment.design_moment import design_enhancement, warm_design_enhancement
 from ttbi.assessment.envelopes import assessment_envelopes
 from ttbi.assessment.inputs import (  # noqa: F401
     annex_e_estimate,
@@ -317,7 +317,6 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     ``Assessment.envelopes`` (``assessment.envelopes``); the EN 15528 line categories asked for
     (``options.line_categories``): ``Assessment.line_categories``."""
     from ttbi.evaluation.checks import determinant_lengths_m
-    from ttbi.fe.simulate import recorded_sections
     from ttbi.schema.case import Case
     case = Case() if case is None else case
     if not isinstance(case, Case):
@@ -333,13 +332,10 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     # The options are checked (AssessOptions); the case against them, --out tried: before anything.
     out = arguments.output_dir(o.out)
     pre = preflight(case, o)
-    vmax, vmin, all_bounds, bounds, models, freqs, design, mf_case, fs = (
-        pre["vmax"], pre["vmin"], pre["all_bounds"], pre["bounds"], pre["models"], pre["freqs"], pre["design"],
-        pre["mf_case"], pre["fs"])
+    vmax, vmin, models, freqs, design = pre["vmax"], pre["vmin"], pre["models"], pre["freqs"], pre["design"]
     assert o.line_speed_kmh is not None  # (AssessOptions refused anything but a positive number)
     V = float(o.line_speed_kmh)
-    edition, speed_step_kmh, refine_kmh, refine_step_kmh, workers, interaction = (
-        o.edition, o.speed_step_kmh, o.refine_kmh, o.refine_step_kmh, o.workers, o.interaction)
+    edition = o.edition
     use_screen = o.engine == "screen" or (o.engine == "auto" and _screen_available())
     b = case.bridge
     identity = _identity(case, o.case_file, o.name)
@@ -353,6 +349,26 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
                        track_mass_per_length_kg_per_m=track_mass_per_length_kg_per_m(case),
                        deck_mass_per_length_kg_per_m=b.mass_per_length_kg_per_m, determinant_length_m=Lphi)
 
+    # What reads the deck and the trains alone (LM71, the static moment envelopes, Annex E) is
+    # computed in a second thread while the core runs the passages (it releases the GIL); the
+    # static checks that read the passages' rows follow them there (_static_part).
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics")
+    try:  # (on Ctrl-C or an error: the table's work cancelled, the statics' finished, then raised)
+        return _assess_passages(case, o, pool.submit(_row_free_part, case, models, o, V, n0, design, vmin, vmax), pool, out,
+                                pre, V, use_screen, identity, fc, frequencies, Lphi, n0, executor, progress)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _assess_passages(case, o, row_free, pool, out, pre, V, use_screen, identity, fc, frequencies, Lphi, n0, executor, progress):
+    """``assess`` from its tier 1 on (``row_free``: the future of ``_row_free_part``)."""
+    from ttbi.fe.simulate import recorded_sections
+    vmax, vmin, all_bounds, bounds, models, freqs, design, mf_case, fs = (
+        pre["vmax"], pre["vmin"], pre["all_bounds"], pre["bounds"], pre["models"], pre["freqs"], pre["design"],
+        pre["mf_case"], pre["fs"])
+    edition, speed_step_kmh, refine_kmh, refine_step_kmh, workers, interaction = (
+        o.edition, o.speed_step_kmh, o.refine_kmh, o.refine_step_kmh, o.workers, o.interaction)
+    b = case.bridge
     # 2.-5. Speeds per train, tier 1 (moving forces + Δζ) through ttbi.sweep or the screening.
     rows: List[dict] = []
     speed_info = {}
@@ -371,22 +387,18 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     step_verdict(checks, rows)
     ga = checks["deck_acceleration"]
     fe_rows: List[dict] = []  # the governing passage again on the FE model: its failure is a failed run too
-    # The static checks and the envelopes read the screening's rows, never an FE passage: a second
-    # thread computes them while this one runs the FE passages (the core steps them with the GIL
-    # released); their results are added to the checks below in the order they always were.
-    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="ttbi-statics")
-    try:  # (on Ctrl-C or an error: the table's work cancelled, the statics' finished, then raised)
-        later = pool.submit(_static_part, case, rows, models, freqs, o, V, n0, Lphi, design, (vmin, vmax))
-        table = pool.submit(prepared_runs, rows)  # (then the runs' table, records, JSON and CSV for the report)
-        if use_screen and ga.get("train") is not None:
-            fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
-        # Tier 2 and the checks only it gives.
-        irows, comparison, it_case = _interaction_tier(case, models, rows, all_bounds, freqs, design, out, executor,
-                                                       workers, progress) if interaction else ([], [], None)
-        enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
-        prepared = table.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    # The static checks and the envelopes read the screening's rows, never an FE passage: the
+    # second thread computes them while this one runs the FE passages (the core steps them with
+    # the GIL released); their results are added to the checks below in the order they always were.
+    later = pool.submit(_static_part, case, rows, models, freqs, o, V, n0, Lphi, design, row_free.result)
+    table = pool.submit(prepared_runs, rows)  # (then the runs' table, records, JSON and CSV for the report)
+    if use_screen and ga.get("train") is not None:
+        fe_rows = [_fe_cross_check(ga, models, mf_case, all_bounds, freqs, out, executor, workers, progress)]
+    # Tier 2 and the checks only it gives.
+    irows, comparison, it_case = _interaction_tier(case, models, rows, all_bounds, freqs, design, out, executor,
+                                                   workers, progress) if interaction else ([], [], None)
+    enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
+    prepared = table.result()
     if it_case is None:
         it_case = case.replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
     step_limits(irows, case, V)
@@ -433,19 +445,30 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     return a
 
 
-def _static_part(case, rows, models, freqs, o: AssessOptions, V: float, n0: float, Lphi, design, speed_range_kmh) -> tuple:
-    """What the assessment computes from the screening's (tier 1) rows and the deck alone:
-    (the §6.4.6.5(3) design moment, LM71 × Φ's (checks, details), the shear and moment envelopes
-    (LM71 × α × Φ, the passages by eq. (6.15)) with the EN 15528 categories, the Annex E
-    estimate). The deck's influence lines are asked of the core once for all of them."""
-    b, (vmin, vmax) = case.bridge, speed_range_kmh
+def _row_free_part(case, models, o: AssessOptions, V: float, n0: float, design, vmin: float, vmax: float) -> tuple:
+    """What the assessment computes from the deck and the trains alone, before the passages'
+    rows: (the deck's statics (its influence lines, asked of the core once for everything
+    static), LM71 × Φ's (checks, details), the Annex E estimate); the design moment's static
+    envelopes warmed into the statics."""
+    b = case.bridge
     statics = DeckStatics(case)
-    enhancement = design_enhancement(rows, case, n0, Lphi[0], _simple(b), models, statics=statics)
     lm71 = lm71_checks(case, V, statics)
-    env = assessment_envelopes(case, rows, models, [f[0] for f in freqs["nominal"]], o.line_categories, V,
-                               lambda v: flowchart_of(case, v, o.edition)["dynamic_analysis_required"], statics=statics)
     annex_e = annex_e_estimate(models, b.spans_m[0], n0, design["zeta_percent"], vmax, vmin) if _simple(b) else \
         dict(critical_train=None, note="Annex E applies to simply supported spans only")
+    if _simple(b):
+        warm_design_enhancement(case, models, statics)
+    return statics, lm71, annex_e
+
+
+def _static_part(case, rows, models, freqs, o: AssessOptions, V: float, n0: float, Lphi, design, row_free) -> tuple:
+    """What the assessment computes from the screening's (tier 1) rows and the deck: (the
+    §6.4.6.5(3) design moment, LM71 × Φ's (checks, details), the shear and moment envelopes
+    (LM71 × α × Φ, the passages by eq. (6.15)) with the EN 15528 categories, the Annex E
+    estimate). ``row_free()``: ``_row_free_part``'s result (the deck's statics among it)."""
+    statics, lm71, annex_e = row_free()
+    enhancement = design_enhancement(rows, case, n0, Lphi[0], _simple(case.bridge), models, statics=statics)
+    env = assessment_envelopes(case, rows, models, [f[0] for f in freqs["nominal"]], o.line_categories, V,
+                               lambda v: flowchart_of(case, v, o.edition)["dynamic_analysis_required"], statics=statics)
     return enhancement, lm71, env, annex_e
 
 
@@ -455,4 +478,6 @@ def _fe_cross_check_note(fe: dict) -> Optional[str]:
                 "cross-check and no histories; listed in failed_runs")
     if fe.get("deck_acceleration_mps2") is None:
         return f"the same passage on the FE model gave no value ({fe.get('deck_acceleration_note') or 'see its run'})"
-    return f"the same passage on the FE model (track, modal damping of the deck): {fe['deck_acceleration_mps2']:.4g} m/s²"
+    laid = fe.get("track_laid_beyond_decks_m")
+    track = "track" if laid is None else f"track laid {laid:g} m beyond the decks"
+    return f"the same passage on the FE model ({track}, modal damping of the deck): {fe['deck_acceleration_mps2']:.4g} m/s²"

@@ -25,6 +25,22 @@ TIER2_ONLY = ("body_acceleration", "wheel_unloading", "contact_loss_on_bridge")
 # cos(π/16) = 98.1 % of it); the screening's default 0.5 m where that is finer.
 SECTIONS_PER_HALF_WAVE = 8
 SCREEN_SECTION_SPACING_M = 0.5
+# The screening's FE cross-check runs its moving forces on a track laid this far (m) beyond the
+# decks (track.laid_beyond_decks_m), not under the whole train: the axles farther out move the
+# deck by less than 3e-8 of its peak acceleration (the seed's governing 412 m passage at 80 and
+# 250 km/h against the whole track, tests/test_laid_track.py), and its model is a quarter of the
+# size (8 958 DOFs to 2 000: the passage 2.2 s to 0.65 s on this machine kind).
+FE_CROSS_CHECK_LAID_BEYOND_DECKS_M = 100.0
+
+
+def laid_beyond_decks(case, beyond_m: float = FE_CROSS_CHECK_LAID_BEYOND_DECKS_M):
+    """``case`` with its track laid ``beyond_m`` beyond the decks (``track.laid_beyond_decks_m``)
+    where its train is moving forces on a rail; else ``case`` itself (a vehicle in contact needs
+    the rail under it everywhere)."""
+    from ttbi.schema.vehicles import MovingForce
+    if case.track.preset == "none" or not all(isinstance(v, MovingForce) for v in case.train.resolved_vehicles):
+        return case
+    return case.replace(track=dataclasses.replace(case.track, laid_beyond_decks_m=beyond_m, max_train_length_m=None))
 
 
 def acceleration_spacing_m(case, freqs, cutoff_min_hz=None) -> List[float]:
@@ -125,6 +141,8 @@ def moving_force_tier(mf_case, name: str, train, speeds, factors: Dict[str, floa
         base = modally_damped(base, freqs[bnd], mf_case.checks.acceleration_cutoff_min_hz)
         # The deck acceleration read wherever its maximum is (sections from the pass band's highest mode).
         base = with_acceleration_sections(base, freqs[bnd], mf_case.checks.acceleration_cutoff_min_hz)
+        if not checks:  # (the screening's cross-check: the deck's acceleration only)
+            base = laid_beyond_decks(base)
         # The histories kept: the case's sections (the report's figures); without the run's own
         # checks (the screening's cross-check) every section, filtered here.
         keep = _keep_names(mf_case) if checks else _keep_names(base, probes=True)
@@ -134,6 +152,8 @@ def moving_force_tier(mf_case, name: str, train, speeds, factors: Dict[str, floa
         new = _tier1_rows(df, name, bnd, freqs[bnd], mf_case.checks, base)
         for r in new:
             r["store"] = sub
+            if base.track.laid_beyond_decks_m is not None:  # (the cross-check's, in its note)
+                r["track_laid_beyond_decks_m"] = base.track.laid_beyond_decks_m
         rows += new
     return rows
 
