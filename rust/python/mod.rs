@@ -38,6 +38,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rules::vehicle_error, m)?)?;
     m.add_function(wrap_pyfunction!(rules::sleeper_offset_error, m)?)?;
     m.add_function(wrap_pyfunction!(rules::approach_error, m)?)?;
+    m.add_function(wrap_pyfunction!(rules::laid_beyond_decks_error, m)?)?;
     m.add_function(wrap_pyfunction!(rules::acceleration_cutoff_hz, m)?)?;
     m.add_function(wrap_pyfunction!(rules::acceleration_pass_band_hz, m)?)?;
     m.add_function(wrap_pyfunction!(screen::screen, m)?)?;

@@ -16,7 +16,7 @@ pub use defaults::{
     DEFAULT_MAX_STEPS, DEFAULT_MIN_STEPS_PER_DECK_PERIOD, DEFAULT_NEWMARK_BETA, DEFAULT_NEWMARK_GAMMA,
     DEFAULT_RECORD_EVERY,
 };
-pub use rules::{approach_rule, newmark_stability, sleeper_offset_rule};
+pub use rules::{approach_rule, laid_beyond_decks_rule, newmark_stability, sleeper_offset_rule};
 pub use train::train_axle_offsets;
 pub use types::*;
 pub use validation::MAX_AXLES;

@@ -1,6 +1,7 @@
 //! The spec's rules: a field's elementary range (a finite number > 0, >= 0) and the rules
 //! across fields that the Python schema also asks the core about when a case is made.
 use crate::error::{invalid_at, FieldPath, Result};
+use crate::spec::{LOAD_RAMP_M, MIN_LAID_BEYOND_DECKS_M};
 
 // Values are printed with `{:?}` (0.0, -1.0, 1e-9) so a message shows the number as written.
 /// A spec field's path: a dotted name (`"solver.dt_s"`) or a built `FieldPath`.
@@ -55,6 +56,35 @@ pub fn approach_rule(approach_m: f64, total_deck_length_m: f64) -> Result<()> {
         FieldPath::dotted("solver.approach_m"),
         format!(" = {approach_m:?}: must be >= -{total_deck_length_m:?} (the bridge length; negative values start the front axle on the bridge)"),
     )
+}
+
+/// track.laid_beyond_decks_m = d (one owner: the Python schema asks the core): a length of at
+/// least MIN_LAID_BEYOND_DECKS_M, on a rail, not with track.max_train_length_m (which lays the
+/// track under the whole train), for a train of moving forces only (`not_moving`: the first
+/// vehicle that is not one; a vehicle in contact needs the rail under it at every position).
+pub fn laid_beyond_decks_rule(
+    d: f64,
+    has_rail: bool,
+    max_train_length_set: bool,
+    not_moving: Option<usize>,
+) -> Result<()> {
+    let field = FieldPath::dotted("track.laid_beyond_decks_m");
+    if !(d.is_finite() && d >= MIN_LAID_BEYOND_DECKS_M) {
+        return invalid_at(field, format!(" = {d:?}: must be a length of at least {MIN_LAID_BEYOND_DECKS_M} m (the {LOAD_RAMP_M} m over which an axle takes up its load, then 40 m before the first deck), or unset: the track under the whole train"));
+    }
+    if !has_rail {
+        return invalid_at(
+            field,
+            format!(" = {d:?}: track.preset = 'none' has no track to lay (the wheels run on the deck beam); unset it"),
+        );
+    }
+    if max_train_length_set {
+        return invalid_at(field, format!(" = {d:?} with track.max_train_length_m set: the one lays the track beyond the decks only, the other under the whole train; set one of them"));
+    }
+    if let Some(i) = not_moving {
+        return invalid_at(field, format!(" = {d:?}: vehicle {i} of the train is not a moving force (its wheels need the rail under them at every position): a track laid beyond the decks carries moving forces only (vehicles of type 'moving_force'), or unset it"));
+    }
+    Ok(())
 }
 
 /// The unconditional stability rule of Newmark-β (one owner: the Python schema asks the core).

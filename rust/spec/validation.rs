@@ -1,7 +1,9 @@
 //! Validation of a whole spec: every field in its range and consistent with the others; an
 //! error names its field's path (`TtbiError::InvalidField`), before any computation.
-use super::rules::{approach_rule, newmark_stability, non_negative, positive, sleeper_offset_rule};
-use super::{IrregularitySpec, ModelSpec, VehicleSpec, LOAD_RAMP_M, MIN_LAID_BEYOND_DECKS_M, SCHEMA_VERSION};
+use super::rules::{
+    approach_rule, laid_beyond_decks_rule, newmark_stability, non_negative, positive, sleeper_offset_rule,
+};
+use super::{IrregularitySpec, ModelSpec, VehicleSpec, SCHEMA_VERSION};
 use crate::error::{invalid_at, FieldPath, Result};
 
 /// The path of a field named with dots (e.g. "solver.dt_s").
@@ -143,31 +145,6 @@ impl ModelSpec {
         Ok(spec)
     }
 
-    /// track.laid_beyond_decks_m = d: a length of at least MIN_LAID_BEYOND_DECKS_M, on a rail,
-    /// for a train of moving forces only (a vehicle in contact needs the rail under it all the
-    /// way), and not with track.max_train_length_m (which lays the track for the whole train).
-    fn laid_beyond_decks_rule(&self, d: f64) -> Result<()> {
-        let field = FieldPath::dotted("track.laid_beyond_decks_m");
-        if !(d.is_finite() && d >= MIN_LAID_BEYOND_DECKS_M) {
-            return invalid_at(field, format!(" = {d}: must be a length of at least {MIN_LAID_BEYOND_DECKS_M} m (the {LOAD_RAMP_M} m over which an axle takes up its load, then 40 m before the first deck), or unset: the track under the whole train"));
-        }
-        if !self.track.has_rail() {
-            return invalid_at(
-                field,
-                format!(
-                    " = {d}: track.preset = 'none' has no track to lay (the wheels run on the deck beam); unset it"
-                ),
-            );
-        }
-        if self.track.max_train_length_m.is_some() {
-            return invalid_at(field, format!(" = {d} with track.max_train_length_m set: the one lays the track beyond the decks only, the other under the whole train; set one of them"));
-        }
-        if let Some(i) = self.vehicles.iter().position(|v| !matches!(v, VehicleSpec::MovingForce { .. })) {
-            return invalid_at(field, format!(" = {d}: vehicle {i} is not a moving force (its wheels need the rail under them at every position): a track laid beyond the decks carries moving forces only (vehicles of type 'moving_force'), or unset it"));
-        }
-        Ok(())
-    }
-
     pub fn validate(&self) -> Result<()> {
         if self.vehicles.is_empty() {
             return invalid_at(at("vehicles"), ": at least one vehicle is required");
@@ -193,7 +170,8 @@ impl ModelSpec {
             sleeper_offset_rule(o, t.sleeper_spacing_m)?;
         }
         if let Some(d) = t.laid_beyond_decks_m {
-            self.laid_beyond_decks_rule(d)?;
+            let not_moving = self.vehicles.iter().position(|v| !matches!(v, VehicleSpec::MovingForce { .. }));
+            laid_beyond_decks_rule(d, t.has_rail(), t.max_train_length_m.is_some(), not_moving)?;
         }
         if t.has_rail() {
             positive("track.rail_E_Pa", t.rail_E_Pa)?;

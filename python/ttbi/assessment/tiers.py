@@ -27,9 +27,10 @@ SECTIONS_PER_HALF_WAVE = 8
 SCREEN_SECTION_SPACING_M = 0.5
 # The screening's FE cross-check runs its moving forces on a track laid this far (m) beyond the
 # decks (track.laid_beyond_decks_m), not under the whole train: the axles farther out move the
-# deck by less than 3e-8 of its peak acceleration (the seed's governing 412 m passage at 80 and
-# 250 km/h against the whole track, tests/test_laid_track.py), and its model is a quarter of the
-# size (8 958 DOFs to 2 000: the passage 2.2 s to 0.65 s on this machine kind).
+# deck by less than 3e-8 of its peak acceleration (measured against the whole track on the seed's
+# governing passages, HSLM-A6 at 87.6 km/h: 2.3e-8, HSLM-A10 at 300 km/h: 6.9e-9; the suite
+# asserts 1e-6 at the least 60 m, tests/test_laid_track.py), and its model is a quarter of the
+# size (8 958 DOFs to 2 514: the passage 2.2 s to 0.65 s on this machine kind; docs/model.md §6).
 FE_CROSS_CHECK_LAID_BEYOND_DECKS_M = 100.0
 
 

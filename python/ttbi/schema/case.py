@@ -18,6 +18,8 @@ from typing import Any, Dict, Optional, Tuple
 from ttbi.codes import en1991
 from ttbi.errors import CaseError
 from ttbi.schema import presets, trains
+from ttbi.schema.case_display import flat as _flat
+from ttbi.schema.case_display import short as _short
 from ttbi.schema.limits import Checks  # the [checks] table: limits of the design checks
 from ttbi.schema.report_table import Report  # the [report] table: the report's title block
 from ttbi.schema.shapes import SHAPE_TYPES, Bump, Corrugation, Dip, Joint, Shape, shape_from_dict  # noqa: F401
@@ -438,6 +440,11 @@ class Case:
         self.report.validate("report")
         from ttbi import _core  # the core's rule (rust/spec/), asked at construction
         msg = _core.approach_error(float(self.solver.approach_m), float(self.bridge.length_m))
+        laid = self.track.laid_beyond_decks_m
+        if not msg and laid is not None:
+            moving = [isinstance(v, MovingForce) for v in self.train.resolved_vehicles]
+            msg = _core.laid_beyond_decks_error(float(laid), self.track.preset != "none", self.track.max_train_length_m is not None,
+                                                moving.index(False) if False in moving else None)
         if msg:
             raise CaseError(msg)
 
@@ -498,34 +505,6 @@ class Case:
 @functools.lru_cache(maxsize=1)
 def _seed_case() -> "Case":
     return Case()
-
-
-def _flat(d, prefix: str = "") -> Dict[str, Any]:
-    """Nested tables as {dotted key: value}; lists of tables (vehicles, shapes) as key[i].field."""
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flat(v, key + "."))
-        elif isinstance(v, list) and not v:
-            continue  # an empty list is the default wherever lists appear
-        elif isinstance(v, list) and all(isinstance(x, dict) for x in v):
-            for i, x in enumerate(v):
-                out.update(_flat(x, f"{key}[{i}]."))
-        else:
-            out[key] = v
-    return out
-
-
-def _short(v) -> str:
-    if v is None:
-        return "(not set)"
-    if isinstance(v, float):
-        return f"{v:g}"
-    if isinstance(v, list):
-        s = "[" + ", ".join(_short(x) for x in v[:6]) + (", ..." if len(v) > 6 else "") + "]"
-        return s if len(v) <= 6 else s[:-1] + f" ({len(v)} values)]"
-    return repr(v)
 
 
 # ----------------------------------------------------------------------------- dict conversion
