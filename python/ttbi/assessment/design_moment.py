@@ -140,7 +140,8 @@ def warm_design_enhancement(case, models: Dict[str, dict], statics) -> None:
     if not models:
         return
     for m in models.values():
-        train_moment_envelope(case, *_train_axles(m["train"]), statics=statics)
+        offsets, loads = _train_axles(m["train"])
+        train_moment_envelope(case, offsets, loads, statics=statics)
     lm71_moment_envelope(case, statics=statics)
 
 

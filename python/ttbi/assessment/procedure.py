@@ -360,7 +360,10 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _assess_passages(case, o, row_free, pool, out, pre, V, use_screen, identity, fc, frequencies, Lphi, n0, executor, progress):
+def _assess_passages(case: "Case", o: AssessOptions, row_free: "concurrent.futures.Future[tuple]",
+                     pool: concurrent.futures.ThreadPoolExecutor, out: Optional[str], pre: dict, V: float, use_screen: bool,
+                     identity: dict, fc: dict, frequencies: dict, Lphi: Any, n0: float, executor: Any,
+                     progress: Optional[Callable[[int, int, int], object]]) -> Assessment:
     """``assess`` from its tier 1 on (``row_free``: the future of ``_row_free_part``)."""
     from ttbi.fe.simulate import recorded_sections
     vmax, vmin, all_bounds, bounds, models, freqs, design, mf_case, fs = (
