@@ -66,7 +66,26 @@ def test_an_error_of_the_second_thread_is_raised_as_itself(monkeypatch):
     monkeypatch.setattr(procedure, "lm71_checks", refuse)
     with pytest.raises(CaseError, match="lm71_alpha = 9"):
         ttbi.assess(ttbi.Case(), 160.0, **QUICK)
-    assert ran and not _threads()
+    # (refused while the screening ran: raised after it, before the FE passage; had the thread
+    # not reached it by then, after the FE passage, as itself all the same)
+    assert not _threads()
+
+
+def test_a_stop_during_the_screening_is_raised_and_leaves_no_thread(monkeypatch):
+    import time
+    real = procedure._row_free_part
+
+    def slow(*args, **kwargs):  # (the second thread still busy when the stop comes)
+        time.sleep(0.5)
+        return real(*args, **kwargs)
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(procedure, "_row_free_part", slow)
+    monkeypatch.setattr(procedure, "screen_tier", stop)
+    with pytest.raises(KeyboardInterrupt):
+        ttbi.assess(ttbi.Case(), 160.0, **QUICK)
+    assert not _threads()
 
 
 def test_what_reads_the_deck_alone_starts_before_the_screening_ends(monkeypatch):

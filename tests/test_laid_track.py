@@ -5,10 +5,11 @@ as the core says (sin² over ``load_ramp_m`` at either end of the track, nothing
 The reference of the first test is an independent run of the same passage on the track laid
 under the whole train (the model every other verification test checks), not a formula shared with
 the truncation. Tolerance 1e-6 of each history's own peak: every axle within 40 m of the deck
-carries its whole load, and an axle 30 m short of a deck moves it by 1.7e-5 of its peak
-acceleration and 2.5e-6 of its peak deflection, 3.5e-9 at 60 m (measured on 8 × 30 m with the
-seed train); measured here 1.7e-7 and 3.2e-7 (acceleration at 160 and 300 km/h), at most 5e-8 for
-the rest (docs/model.md §6)."""
+carries its whole load, and the load the laid track leaves out is 40 m and more from the deck,
+where a deck feels a train at about 3e-7 of its peak deflection (log-linear between 2.5e-6 at
+30 m and 3.5e-9 at 60 m ahead of the front axle, measured on 8 × 30 m with the seed train:
+rust/fe/stepper/window/mod.rs, DEFAULT_AHEAD_M). Measured here: 1.7e-7 and 3.2e-7 (acceleration
+at 160 and 300 km/h), at most 5e-8 for the rest (docs/model.md §6)."""
 from __future__ import annotations
 
 import dataclasses
@@ -56,10 +57,18 @@ def test_the_deck_responds_as_on_the_track_under_the_whole_train(speed_kmh):
         assert live.any() or k == "deck_end_displacement", k
         err = (np.abs(x - y).max(axis=0)[live] / peak[live]).max() if live.any() else np.abs(y).max()
         assert err <= 1e-6, (k, err)
-    sw, sl = whole.summary(), laid.summary()
-    for k, v in sw.items():
-        if k.startswith(("bridge", "deck", "max_deck", "max_bridge")) and isinstance(v, float) and math.isfinite(v) and v:
-            assert abs(sl[k] - v) <= 1e-6 * abs(v), (k, v, sl[k])
+    # The every-step peaks (between samples too) and the summary's span peaks.
+    for k in ("section_displacement", "section_velocity", "section_acceleration", "section_moment", "section_rotation"):
+        x, y = getattr(whole.peaks, k, None), getattr(laid.peaks, k, None)
+        if x is None:
+            continue
+        x, y = np.asarray(x), np.asarray(y)
+        assert x.shape == y.shape and x.size, k
+        assert np.abs(x - y).max() <= 1e-6 * np.abs(x).max(), k
+    sw, sl = whole.summary()["spans"], laid.summary()["spans"]
+    assert len(sw) == len(sl) == 1
+    for k in ("midspan_max_deflection_m", "midspan_max_abs_acceleration_mps2"):
+        assert sw[0][k] > 0 and abs(sl[0][k] - sw[0][k]) <= 1e-6 * sw[0][k], (k, sw[0][k], sl[0][k])
 
 
 def test_an_axle_takes_up_its_load_as_sin2_over_the_ramp_and_none_off_the_track():
@@ -92,3 +101,30 @@ def test_the_screenings_fe_cross_check_runs_on_a_laid_track_and_says_so():
     a = ttbi.assess(ttbi.Case(), 160.0, figures=False, interaction=False, universal=["HSLM-A1"], engine="screen")
     note = a.checks["deck_acceleration"]["note"]
     assert "track laid 100 m beyond the decks" in note, note
+
+
+def test_an_axle_on_the_ramp_at_the_start_bends_the_rail_by_its_fraction_of_the_load():
+    """The static state at t = 0 (rust/fe/statics.rs) with the axle on the ramp, read from the rail
+    under it, against the whole track with the whole load: the fraction sin²(π s / 2) times the
+    deflection (linear statics). Tolerance 1e-5: the only other difference is the laid rail's free
+    end 8 m from the axle, where the rail's bending under it has died out (1.4e-7 measured)."""
+    P, x0 = 1.7e5, -52.0  # 8 m into the ramp of a track laid 60 m beyond the deck: s = 0.4
+    mf = ttbi.MovingForce(axle_loads_N=(P,), axle_offsets_m=(0.0,))
+    base = ttbi.Case(train=ttbi.Train(speed_kmh=72.0, vehicles=(mf,)), solver=dataclasses.replace(ttbi.Case().solver, approach_m=-x0))
+    whole, laid = ttbi.simulate(base), ttbi.simulate(_laid(base, 60.0))
+    first = ttbi.resolve(_laid(base, 60.0))["load_zone_m"][0]
+    frac = math.sin(0.5 * math.pi * (x0 - first) / ttbi.resolve(base)["load_ramp_m"]) ** 2
+    assert 0.2 < frac < 0.5
+    w, lw = float(np.asarray(whole.rail_displacement)[0, 0]), float(np.asarray(laid.rail_displacement)[0, 0])
+    assert w < 0 and abs(lw - frac * w) <= 1e-5 * abs(w), (lw, frac * w)
+
+
+def test_a_case_laid_beyond_the_decks_is_assessed():
+    """The user's own laid track is the one its moving forces run on (the cross-check's too); the
+    bare deck's frequencies are read off the track under the whole train."""
+    x, p = hslm_a_axles(1)
+    mf = ttbi.MovingForce(axle_loads_N=tuple(p), axle_offsets_m=tuple(x), length_m=x[-1])
+    c = ttbi.Case(train=ttbi.Train(speed_kmh=160.0, vehicles=(mf,)), track=dataclasses.replace(ttbi.Case().track, laid_beyond_decks_m=80.0))
+    a = ttbi.assess(c, 160.0, figures=False, interaction=False, universal=["HSLM-A1"], engine="screen")
+    assert "track laid 80 m beyond the decks" in a.checks["deck_acceleration"]["note"]
+    assert not a.failed_runs

@@ -138,8 +138,13 @@ impl Layout {
             spec.decks.iter().map(|d| 2.0 * d.length_m / (ls / d.elements_per_sleeper.max(1) as f64)).sum();
         let est = rail_dofs + deck_dofs;
         if !(est.is_finite() && est <= MAX_DOFS) {
+            let extent = if t.laid_beyond_decks_m.is_some() {
+                "track.laid_beyond_decks_m"
+            } else {
+                "solver.approach_m, solver.departure_m, solver.free_vibration_s x speed, track.extension_m, the train's length or track.max_train_length_m"
+            };
             return invalid(format!(
-                "the model is too large: about {est:.3e} DOFs (limit {MAX_DOFS:.0e}): track over x = {x_min:.1} .. {x_max:.1} m (solver.approach_m, solver.departure_m, solver.free_vibration_s x speed, track.extension_m, the train's length or track.max_train_length_m), track.sleeper_spacing_m = {ls} m with track.rail_elements_per_sleeper = {}, decks {l_total} m long (bridge.spans_m)",
+                "the model is too large: about {est:.3e} DOFs (limit {MAX_DOFS:.0e}): track over x = {x_min:.1} .. {x_max:.1} m ({extent}), track.sleeper_spacing_m = {ls} m with track.rail_elements_per_sleeper = {}, decks {l_total} m long (bridge.spans_m)",
                 t.rail_elements_per_sleeper));
         }
         let deck_spans = mesh::deck_spans(spec);
@@ -437,4 +442,47 @@ impl Layout {
 /// Distance the train front travels during the free-vibration tail (track must cover it).
 fn travel_m_for_free(spec: &ModelSpec) -> f64 {
     spec.solver.free_vibration_s * spec.speed_mps
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A layout with only its load zone set (what `load_fraction` reads).
+    fn zoned(zone: Option<(f64, f64)>) -> Layout {
+        Layout {
+            n_dof: 0,
+            dof_x: vec![],
+            dof_kind: vec![],
+            rail_nodes_x: vec![],
+            rail_w: vec![],
+            rail_t: vec![],
+            sleepers: vec![],
+            decks: vec![],
+            surface: vec![],
+            front_axle_x0: 0.0,
+            axle_offsets: vec![],
+            travel_m: 0.0,
+            load_zone: zone,
+        }
+    }
+
+    #[test]
+    fn an_axle_takes_up_its_load_as_sin2_over_the_ramp_at_either_end() {
+        let l = zoned(Some((-60.0, 90.0)));
+        let r = LOAD_RAMP_M;
+        for (x, want) in [
+            (-61.0, 0.0),
+            (-60.0, 0.0),
+            (-60.0 + r / 2.0, 0.5),
+            (-60.0 + r, 1.0),
+            (15.0, 1.0),
+            (90.0 - r / 3.0, 0.25),
+            (90.0, 0.0),
+            (95.0, 0.0),
+        ] {
+            assert!((l.load_fraction(x) - want).abs() < 1e-15, "x = {x}: {} != {want}", l.load_fraction(x));
+        }
+        assert_eq!(zoned(None).load_fraction(-1e9), 1.0); // the track under the whole train
+    }
 }

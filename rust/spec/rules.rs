@@ -96,3 +96,19 @@ pub fn newmark_stability(beta: f64, gamma: f64) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_track_laid_beyond_the_decks_is_refused_for_what_it_cannot_carry() {
+        let msg = |d, rail, max, moving| laid_beyond_decks_rule(d, rail, max, moving).err().map(|e| e.message());
+        assert_eq!(msg(MIN_LAID_BEYOND_DECKS_M, true, false, None), None);
+        assert!(msg(59.9, true, false, None).unwrap().contains("at least 60 m"));
+        assert!(msg(f64::NAN, true, false, None).unwrap().contains("at least 60 m"));
+        assert!(msg(100.0, false, false, None).unwrap().contains("no track to lay"));
+        assert!(msg(100.0, true, true, None).unwrap().contains("track.max_train_length_m set"));
+        assert!(msg(100.0, true, false, Some(2)).unwrap().contains("vehicle 2 of the train is not a moving force"));
+    }
+}

@@ -127,9 +127,10 @@ pub struct TrackSpec {
 pub const LOAD_RAMP_M: f64 = 20.0;
 
 /// Least track.laid_beyond_decks_m (m): the ramp, then 40 m of track at the axle's full load
-/// before the first deck. An axle 30 m short of a deck moves it by 2.5e-6 of its peak
-/// deflection (1.7e-5 of its peak acceleration; measured on 8 × 30 m, docs/model.md §6), and
-/// 3.5e-9 at 60 m: the load a truncated track leaves out is felt less than that.
+/// before the first deck. A deck 30 m ahead of the train's front axle carries 2.5e-6 of its
+/// peak deflection, 60 m ahead 3.5e-9 (measured on 8 × 30 m: fe/stepper/window/mod.rs,
+/// DEFAULT_AHEAD_M), so the load left out, 40 m and more away, is felt at about 3e-7 of the
+/// peaks (log-linear between the two); measured 1.7e-7 to 3.2e-7 (docs/model.md §6).
 pub const MIN_LAID_BEYOND_DECKS_M: f64 = LOAD_RAMP_M + 40.0;
 
 impl TrackSpec {

@@ -65,6 +65,7 @@ from ttbi.assessment.tiers import (  # noqa: F401
     moving_force_tier,
     run_sweep,
     screen_tier,
+    under_whole_train,
     with_acceleration_sections,
 )
 from ttbi.assessment.verdicts import (  # noqa: F401
@@ -181,7 +182,7 @@ def _interaction_tier(case, models, rows, all_bounds, freqs, design, out, execut
     tier-1 check; (rows, comparison with the moving forces, the interaction case)."""
     irows: List[dict] = []
     comparison: List[dict] = []
-    it_case = case.replace(bridge=dataclasses.replace(case.bridge, damping_ratio=design["interaction_percent"] / 100))
+    it_case = under_whole_train(case).replace(bridge=dataclasses.replace(case.bridge, damping_ratio=design["interaction_percent"] / 100))
     for name, m in models.items():
         if m["cars"] is None:
             continue
@@ -341,7 +342,7 @@ def assess(case: Optional["Case"] = None, line_speed_kmh: Optional[float] = None
     identity = _identity(case, o.case_file, o.name)
 
     # 1. Frequencies with the permanent load and the flowchart (nominal mass; bounds beside).
-    bare = loaded_frequencies_hz(case.replace(track=dataclasses.replace(case.track, preset="none")), 1.0)
+    bare = loaded_frequencies_hz(case.replace(track=dataclasses.replace(case.track, preset="none", laid_beyond_decks_m=None)), 1.0)
     Lphi = determinant_lengths_m(b)
     n0 = freqs["nominal"][0][0]
     fc = flowchart_of(case, V, edition)
@@ -385,6 +386,9 @@ def _assess_passages(case: "Case", o: AssessOptions, row_free: "concurrent.futur
                      {bnd: freqs[bnd] for bnd in bounds}, out=out, executor=executor, workers=workers, progress=progress)
         if use_screen and progress is not None:  # the screening has no sweep to report: one step per train
             progress(k + 1, 0, len(models))
+    refused = row_free.exception() if row_free.done() else None
+    if refused is not None:  # (refused already: raised before the FE passages)
+        raise refused
     step_limits(rows, case, V)
     checks = governing_checks(rows, case, "moving_forces")
     step_verdict(checks, rows)
@@ -403,7 +407,7 @@ def _assess_passages(case: "Case", o: AssessOptions, row_free: "concurrent.futur
     enhancement, (lm71_c, lm71_d), (envelopes, categories), annex_e = later.result()
     prepared = table.result()
     if it_case is None:
-        it_case = case.replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
+        it_case = under_whole_train(case).replace(bridge=dataclasses.replace(b, damping_ratio=design["interaction_percent"] / 100))
     step_limits(irows, case, V)
     checks.update(_tier2_checks(irows))
     comfort_coverage(checks, models, V, interaction)  # the car body answers comfort only at the line speed

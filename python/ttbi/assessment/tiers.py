@@ -35,13 +35,24 @@ FE_CROSS_CHECK_LAID_BEYOND_DECKS_M = 100.0
 
 
 def laid_beyond_decks(case, beyond_m: float = FE_CROSS_CHECK_LAID_BEYOND_DECKS_M):
-    """``case`` with its track laid ``beyond_m`` beyond the decks (``track.laid_beyond_decks_m``)
-    where its train is moving forces on a rail; else ``case`` itself (a vehicle in contact needs
-    the rail under it everywhere)."""
-    from ttbi.schema.vehicles import MovingForce
-    if case.track.preset == "none" or not all(isinstance(v, MovingForce) for v in case.train.resolved_vehicles):
+    """``case`` with its track laid beyond the decks (``track.laid_beyond_decks_m``: the case's own
+    value if it sets one, else ``beyond_m``; ``max_train_length_m`` dropped, as a single passage
+    shares no track) where the core's rule allows it (moving forces on a rail); else ``case``
+    under the whole train."""
+    from ttbi.errors import CaseError
+    laid = case.track.laid_beyond_decks_m or beyond_m
+    try:
+        return case.replace(track=dataclasses.replace(case.track, laid_beyond_decks_m=laid, max_train_length_m=None))
+    except CaseError:  # (the rule refused it: a vehicle in contact, no rail)
+        return under_whole_train(case)
+
+
+def under_whole_train(case):
+    """``case`` with its track under the whole train (``track.laid_beyond_decks_m`` unset): what a
+    run of vehicles in contact, or of the bare deck, needs."""
+    if case.track.laid_beyond_decks_m is None:
         return case
-    return case.replace(track=dataclasses.replace(case.track, laid_beyond_decks_m=beyond_m, max_train_length_m=None))
+    return case.replace(track=dataclasses.replace(case.track, laid_beyond_decks_m=None))
 
 
 def acceleration_spacing_m(case, freqs, cutoff_min_hz=None) -> List[float]:
@@ -153,7 +164,7 @@ def moving_force_tier(mf_case, name: str, train, speeds, factors: Dict[str, floa
         new = _tier1_rows(df, name, bnd, freqs[bnd], mf_case.checks, base)
         for r in new:
             r["store"] = sub
-            if base.track.laid_beyond_decks_m is not None:  # (the cross-check's, in its note)
+            if not checks:  # (the cross-check's track, in its note)
                 r["track_laid_beyond_decks_m"] = base.track.laid_beyond_decks_m
         rows += new
     return rows
