@@ -166,9 +166,13 @@ def _records(df) -> list:
         elif s.dtype.kind in "iub":
             cols.append(s.tolist())
         else:
-            cols.append([_plain(x) for x in s.tolist()])
+            v = s.tolist()  # (text, None, whole numbers and truth values are plain already)
+            cols.append(v if all(type(x) in _PLAIN_SCALARS for x in v) else [_plain(x) for x in v])
     names = [str(c) for c in df.columns]
     return _Plain(dict(zip(names, row)) for row in zip(*cols))
+
+
+_PLAIN_SCALARS = (str, int, bool, type(None))
 
 
 def _plain(v):

@@ -48,12 +48,22 @@ def case_sha256(toml_text: str) -> str:
     return hashlib.sha256(toml_text.encode("utf-8")).hexdigest()
 
 
+_SCALARS = (str, int, float, bool, type(None))
+
+
 def _strip(v):
     if isinstance(v, dict):
         return {k: _strip(x) for k, x in v.items() if k not in VOLATILE}
     if isinstance(v, list):
-        return [_strip(x) for x in v]
+        return [_strip_flat(x) if type(x) is dict else _strip(x) for x in v]
     return v
+
+
+def _strip_flat(row: dict) -> dict:
+    """``_strip`` of a dict, at once where its values are all scalars (a table's row: the runs)."""
+    if all(type(x) in _SCALARS for x in row.values()):
+        return {k: x for k, x in row.items() if k not in VOLATILE}
+    return {k: _strip(x) for k, x in row.items() if k not in VOLATILE}
 
 
 def _canonical_text(obj) -> str:
