@@ -119,11 +119,18 @@ def _moments(lines, xi):
     ln0 = lines[0]
     if any(ln.x0 is not ln0.x0 and not np.array_equal(ln.x0, ln0.x0) for ln in lines):
         return np.stack([ln(x) for ln, x in zip(lines, xi)])
-    e, t, on = ln0._locate(xi)
-    at = e + len(ln0.x0) * np.arange(len(lines)).reshape((-1,) + (1,) * (xi.ndim - 1))  # (line, element), flat
+    # Only the positions on the deck are located and evaluated (most of a long train's axles are
+    # off a short span): each the same arithmetic as ``_locate`` and the cubic, the rest 0.
+    xi = np.asarray(xi, float)
+    on = (xi >= ln0.lo) & (xi <= ln0.hi)
+    xs = xi[on]
+    e, t, _ = ln0._locate(xs)
+    line = np.broadcast_to(np.arange(len(lines)).reshape((-1,) + (1,) * (xi.ndim - 1)), xi.shape)[on]
+    at = e + len(ln0.x0) * line  # (line, element), flat
     c0, c1, c2, c3 = (np.concatenate([ln.coef[:, i] for ln in lines])[at] for i in range(4))
-    v = c0 + t * (c1 + t * (c2 + t * c3))
-    return np.where(on, v, 0.0)
+    out = np.zeros(xi.shape)
+    out[on] = c0 + t * (c1 + t * (c2 + t * c3))
+    return out
 
 
 @functools.lru_cache(maxsize=64)  # (the design moment and the envelopes ask for the same trains)
