@@ -325,25 +325,17 @@ impl Tail {
         }
         let st = StateMut { u: &mut self.y, v: &mut self.yv, a: &mut self.ya };
         let ok = update_and_predict(nm, &self.rhs, st, &mut self.q);
-        // Each probe DOF's sums over the block's coordinates in their order, column by column
-        // of T (contiguous).
+        // Each probe DOF's sums over the block's coordinates in their order (T by columns).
         let mut acc = std::mem::take(&mut self.probe_acc);
+        let isa = crate::fe::simd::isa();
         for b in &self.blocks {
-            let np = b.probe_dofs.len();
-            acc.clear();
+            let (np, k) = (b.probe_dofs.len(), b.keep.len());
             acc.resize(3 * np, 0.0);
-            let (su, rest) = acc.split_at_mut(np);
-            let (sv, sa) = rest.split_at_mut(np);
-            for j in 0..b.keep.len() {
-                let (y, yv, ya) = (self.y[b.off + j], self.yv[b.off + j], self.ya[b.off + j]);
-                let col = b.probe_t.column(j);
-                for i in 0..np {
-                    let t = col[i];
-                    su[i] += t * y;
-                    sv[i] += t * yv;
-                    sa[i] += t * ya;
-                }
-            }
+            let c = b.off..b.off + k;
+            let x = (&self.y[c.clone()], &self.yv[c.clone()], &self.ya[c]);
+            system::probe_sums(isa, b.probe_t.as_slice(), np, x.0, x.1, x.2, &mut acc[..3 * np]);
+            let (su, rest) = acc[..3 * np].split_at(np);
+            let (sv, sa) = rest.split_at(np);
             for (i, &d) in b.probe_dofs.iter().enumerate() {
                 (u[d], v[d], a[d]) = (su[i], sv[i], sa[i]);
             }

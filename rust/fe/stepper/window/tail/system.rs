@@ -103,20 +103,26 @@ fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
     }
 }
 
-/// a · b with eight partial sums (a fixed order: the same bits on every ISA).
+/// a · b with eight partial sums (a fixed order: the same bits on every ISA): partial sum w
+/// takes the products of the entries w, w + 8, w + 16, … in turn, then ((s0 + s4) + (s1 + s5))
+/// + ((s2 + s6) + (s3 + s7)) and the remainder in order. The sums are held as two rows of four
+/// (s0..s3 and s4..s7, each a vector of contiguous lanes, added lane by lane) so that the
+/// compiler keeps them in vector registers instead of shuffling pairs.
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
-    let mut acc = [0.0f64; 8];
+    let (mut lo, mut hi) = ([0.0f64; 4], [0.0f64; 4]);
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
-        for w in 0..8 {
-            acc[w] += x[w] * y[w];
+        for w in 0..4 {
+            lo[w] += x[w] * y[w];
+            hi[w] += x[w + 4] * y[w + 4];
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    let t = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
+    let mut s = (t[0] + t[1]) + (t[2] + t[3]);
     for (x, y) in ra.iter().zip(rb) {
         s += x * y;
     }
@@ -251,4 +257,48 @@ impl TailSystem {
             x[c] = *w;
         }
     }
+}
+
+multiversion! {
+    /// The probe DOFs' values of one tail block (tail.rs, `Tail::advance`): `out` = [T y, T ẏ,
+    /// T ÿ] (three rows of np) of its rows T (np × k, by columns) of the basis.
+    pub(in crate::fe::stepper::window) fn probe_sums<>(t: &[f64], np: usize, y: &[f64], yv: &[f64], ya: &[f64], out: &mut [f64]) => probe_sums_kernel
+}
+
+/// Each sum from +0 over the block's coordinates j in order (the products added one by one),
+/// W probes at a time held in registers.
+#[inline(always)]
+fn probe_sums_kernel(t: &[f64], np: usize, y: &[f64], yv: &[f64], ya: &[f64], out: &mut [f64]) {
+    assert!(t.len() == np * y.len() && yv.len() == y.len() && ya.len() == y.len() && out.len() == 3 * np);
+    let mut i = 0;
+    while i + 8 <= np {
+        probe_lanes::<8>(t, np, i, [y, yv, ya], out);
+        i += 8;
+    }
+    if i + 4 <= np {
+        probe_lanes::<4>(t, np, i, [y, yv, ya], out);
+        i += 4;
+    }
+    while i < np {
+        probe_lanes::<1>(t, np, i, [y, yv, ya], out);
+        i += 1;
+    }
+}
+
+/// Probes i..i + W of `probe_sums`.
+#[inline(always)]
+fn probe_lanes<const W: usize>(t: &[f64], np: usize, i: usize, x: [&[f64]; 3], out: &mut [f64]) {
+    let [y, yv, ya] = x;
+    let (mut su, mut sv, mut sa) = ([0.0f64; W], [0.0f64; W], [0.0f64; W]);
+    for (j, ((&yj, &vj), &aj)) in y.iter().zip(yv).zip(ya).enumerate() {
+        let col: &[f64; W] = t[j * np + i..j * np + i + W].try_into().expect("W lanes");
+        for l in 0..W {
+            su[l] += col[l] * yj;
+            sv[l] += col[l] * vj;
+            sa[l] += col[l] * aj;
+        }
+    }
+    out[i..i + W].copy_from_slice(&su);
+    out[np + i..np + i + W].copy_from_slice(&sv);
+    out[2 * np + i..2 * np + i + W].copy_from_slice(&sa);
 }
