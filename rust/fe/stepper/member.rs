@@ -500,6 +500,13 @@ impl<'a> Member<'a> {
         }
     }
 
+    /// Which sections and deck ends read only DOFs that stay zero until the next call (the
+    /// moving window's decks ahead of it and dropped behind it): their peaks take no step once
+    /// at rest (peaks.rs, `Peaks::set_still`).
+    pub(super) fn set_still(&mut self, section: impl Fn(usize) -> bool, end: impl Fn(usize) -> bool) {
+        self.peaks.set_still(section, end);
+    }
+
     /// The sections and deck ends this run records (the moving window continues them).
     pub(super) fn probes(&self) -> &Probes {
         &self.probes

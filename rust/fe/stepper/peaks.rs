@@ -64,6 +64,12 @@ impl Motion {
         self.range.offer(q, t);
         (self.q, self.rate) = (q, rate);
     }
+
+    /// Whether a step with value and rate zero (either sign) changes nothing: value and rate
+    /// are zero now (no sign change of the rate inside the step) and the range holds zero.
+    fn at_rest(&self) -> bool {
+        self.q == 0.0 && self.rate == 0.0 && self.range.min <= 0.0 && self.range.max >= 0.0
+    }
 }
 
 /// A quantity sampled every step, its extremes refined by the parabola through the extreme
@@ -110,6 +116,12 @@ impl Sampled {
         self.n = (self.n + 1).min(2);
     }
 
+    /// Whether a sample zero (either sign) changes nothing: the last two samples are zero (the
+    /// parabola through them and it has no vertex) and the range holds zero.
+    fn at_rest(&self) -> bool {
+        self.n == 2 && self.y0 == 0.0 && self.y1 == 0.0 && self.range.is_some_and(|r| r.min <= 0.0 && r.max >= 0.0)
+    }
+
     /// No sample for a while (e.g. the wheel is off the decks): no parabola across the gap.
     pub fn gap(&mut self) {
         self.n = 0;
@@ -125,6 +137,23 @@ pub struct SectionPeaks {
     pub acc: Sampled,
 }
 
+impl SectionPeaks {
+    fn at_rest(&self) -> bool {
+        self.disp.at_rest() && self.rotation.at_rest() && self.moment.at_rest() && self.acc.at_rest()
+    }
+}
+
+/// Whether a section's or deck end's DOFs are known to stay exactly zero (the moving window:
+/// decks ahead of it, and dropped behind it): `Moving`, or `Still` (its trackers stepped with
+/// zeros until they are at rest), or `Resting` (at rest: a step with its values, all zero,
+/// would change nothing, so it is not taken).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Rest {
+    Moving,
+    Still,
+    Resting,
+}
+
 /// Every tracked extreme of one run.
 pub struct Peaks {
     pub sections: Vec<SectionPeaks>,
@@ -138,7 +167,11 @@ pub struct Peaks {
     pub vehicle_acc: Vec<Sampled>,
     /// x (m) of each wheel when its on-deck contact force was least and largest (`finish`).
     pub contact_on_deck_x: Vec<[f64; 2]>,
+    /// Every deck's (x start, largest x end of the decks starting at or before it), by start.
     decks: Vec<(f64, f64)>,
+    /// Per section and per deck end: whether its DOFs stay zero (`set_still`).
+    rest_sections: Vec<Rest>,
+    rest_ends: Vec<Rest>,
 }
 
 impl Peaks {
@@ -155,8 +188,17 @@ impl Peaks {
                 acc: Sampled::new(false),
             })
             .collect();
+        let mut decks = decks;
+        decks.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut reach = f64::NEG_INFINITY;
+        for d in decks.iter_mut() {
+            reach = reach.max(d.1);
+            d.1 = reach;
+        }
         Peaks {
             sections,
+            rest_sections: vec![Rest::Moving; probes.sections.len()],
+            rest_ends: vec![Rest::Moving; probes.ends.len()],
             end_disp: probes.ends.iter().map(|s| motion(&s.disp)).collect(),
             end_rotation: probes.ends.iter().map(|s| motion(&s.rotation)).collect(),
             contact: vec![Sampled::new(true); n_wheels],
@@ -165,6 +207,27 @@ impl Peaks {
             contact_on_deck_x: Vec::new(),
             decks,
         }
+    }
+
+    /// Which sections and deck ends read only DOFs that stay exactly zero from now until the
+    /// next call (`still_section(i)`, `still_end(i)`): their trackers take zeros until at rest,
+    /// and from then on no step (it would change nothing; the same extremes bit for bit).
+    pub fn set_still(&mut self, still_section: impl Fn(usize) -> bool, still_end: impl Fn(usize) -> bool) {
+        let set = |r: &mut Rest, still: bool| {
+            *r = match (still, *r) {
+                (false, _) => Rest::Moving,
+                (true, Rest::Moving) => Rest::Still,
+                (true, kept) => kept,
+            }
+        };
+        self.rest_sections.iter_mut().enumerate().for_each(|(i, r)| set(r, still_section(i)));
+        self.rest_ends.iter_mut().enumerate().for_each(|(i, r)| set(r, still_end(i)));
+    }
+
+    /// Whether x (m) is on a deck (its start ≤ x ≤ its end).
+    fn on_deck(&self, x: f64) -> bool {
+        let i = self.decks.partition_point(|&(a, _)| a <= x);
+        i > 0 && self.decks[i - 1].1 >= x
     }
 
     /// The end of the run: the positions of the on-deck contact extremes, from `wheel_x(w, t)`.
@@ -189,23 +252,37 @@ impl Peaks {
         wheel_x: &[f64],
         za: &[f64],
     ) {
-        if dt > 0.0 {
-            for (p, s) in self.sections.iter_mut().zip(&probes.sections) {
+        let sections = self.sections.iter_mut().zip(&probes.sections).zip(self.rest_sections.iter_mut());
+        for ((p, s), rest) in sections {
+            if *rest == Rest::Resting {
+                continue;
+            }
+            if dt > 0.0 {
                 p.disp.step(st.apply(&s.disp, st.u), st.apply(&s.disp, st.v), t, dt);
                 p.rotation.step(st.apply(&s.rotation, st.u), st.apply(&s.rotation, st.v), t, dt);
                 p.moment.step(st.apply(&s.moment, st.u), st.apply(&s.moment, st.v), t, dt);
             }
-            for ((pd, pr), s) in self.end_disp.iter_mut().zip(self.end_rotation.iter_mut()).zip(&probes.ends) {
-                pd.step(st.apply(&s.disp, st.u), st.apply(&s.disp, st.v), t, dt);
-                pr.step(st.apply(&s.rotation, st.u), st.apply(&s.rotation, st.v), t, dt);
+            p.acc.step(st.apply(&s.disp, st.a), t, dt);
+            if *rest == Rest::Still && p.at_rest() {
+                *rest = Rest::Resting;
             }
         }
-        for (p, s) in self.sections.iter_mut().zip(&probes.sections) {
-            p.acc.step(st.apply(&s.disp, st.a), t, dt);
+        if dt > 0.0 {
+            let ends = self.end_disp.iter_mut().zip(self.end_rotation.iter_mut()).zip(&probes.ends);
+            for (((pd, pr), s), rest) in ends.zip(self.rest_ends.iter_mut()) {
+                if *rest == Rest::Resting {
+                    continue;
+                }
+                pd.step(st.apply(&s.disp, st.u), st.apply(&s.disp, st.v), t, dt);
+                pr.step(st.apply(&s.rotation, st.u), st.apply(&s.rotation, st.v), t, dt);
+                if *rest == Rest::Still && pd.at_rest() && pr.at_rest() {
+                    *rest = Rest::Resting;
+                }
+            }
         }
         for (w, (&f, &x)) in force.iter().zip(wheel_x).enumerate() {
             self.contact[w].step(f, t, dt);
-            if self.decks.iter().any(|&(a, b)| x >= a && x <= b) {
+            if self.on_deck(x) {
                 self.contact_on_deck[w].step(f, t, dt);
             } else {
                 self.contact_on_deck[w].gap();
@@ -220,6 +297,7 @@ impl Peaks {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fe::recorder::Section;
 
     #[test]
     fn in_step_extreme_of_a_constant_acceleration_motion_is_exact() {
@@ -233,6 +311,67 @@ mod tests {
         }
         assert!((m.range.max - 1.2).abs() < 1e-14 && (m.range.t_max - 0.2).abs() < 1e-14, "{:?}", m.range);
         assert_eq!(m.range.min, q(0.35));
+    }
+
+    #[test]
+    fn still_sections_skip_only_steps_that_change_nothing() {
+        // One section and one deck end on DOFs 0..3: moving (a decaying swing that ends at
+        // exactly zero), still for a while (the state zero: skipped once at rest), then moving
+        // again. The extremes and every tracker's state are those of stepping every step.
+        let f = |d: &[(usize, f64)]| d.to_vec();
+        let section = |x: f64| Section {
+            x,
+            disp: f(&[(0, 1.0)]),
+            rotation: f(&[(1, -0.5), (2, 0.5)]),
+            moment: f(&[(0, -2.0), (1, 1.0), (2, -3.0)]),
+            shear: f(&[(2, 1.0)]),
+        };
+        let probes = Probes { sections: vec![section(1.0)], ends: vec![section(0.0)] };
+        let n = 3;
+        let st = |t: f64, on: bool| -> [Vec<f64>; 3] {
+            let w = 7.0;
+            let g = |k: usize, d: usize| {
+                let p = (d as f64 + 1.0) * 0.3;
+                let z = (w * t + p).sin() * (-0.5 * t).exp();
+                [z, w * (w * t + p).cos(), -w * w * z][k] * if on { 1.0 } else { 0.0 }
+            };
+            [(0..n).map(|d| g(0, d)).collect(), (0..n).map(|d| g(1, d)).collect(), (0..n).map(|d| g(2, d)).collect()]
+        };
+        fn view(x: &[Vec<f64>; 3]) -> StateView<'_> {
+            StateView { u: &x[0], v: &x[1], a: &x[2], k: 1, m: 0 }
+        }
+        let x0 = st(0.0, true);
+        let mut every = Peaks::start(&probes, view(&x0), vec![(0.0, 1.0)], 0, 0);
+        let mut skipping = Peaks::start(&probes, view(&x0), vec![(0.0, 1.0)], 0, 0);
+        let dt = 0.01;
+        for k in 1..400 {
+            let t = k as f64 * dt;
+            let on = !(100..300).contains(&k);
+            if k == 100 || k == 300 {
+                skipping.set_still(|_| !on, |_| !on);
+            }
+            let x = st(t, on);
+            every.step(t, dt, &probes, view(&x), &[], &[], &[]);
+            skipping.step(t, dt, &probes, view(&x), &[], &[], &[]);
+            if k == 299 {
+                assert_eq!(skipping.rest_sections[0], Rest::Resting, "at rest while still");
+                assert_eq!(skipping.rest_ends[0], Rest::Resting);
+            }
+        }
+        assert_eq!(format!("{:?}", every.sections), format!("{:?}", skipping.sections));
+        assert_eq!(format!("{:?}", every.end_disp), format!("{:?}", skipping.end_disp));
+        assert_eq!(format!("{:?}", every.end_rotation), format!("{:?}", skipping.end_rotation));
+    }
+
+    #[test]
+    fn on_deck_is_any_deck_holding_x() {
+        let decks = vec![(30.0, 60.0), (0.0, 30.0), (10.0, 12.0), (90.0, 120.0)];
+        let probes = Probes { sections: Vec::new(), ends: Vec::new() };
+        let st = StateView { u: &[], v: &[], a: &[], k: 1, m: 0 };
+        let p = Peaks::start(&probes, st, decks.clone(), 0, 0);
+        for x in [-1.0, 0.0, 5.0, 11.0, 30.0, 45.0, 60.0, 60.5, 89.9, 90.0, 120.0, 121.0, f64::NAN] {
+            assert_eq!(p.on_deck(x), decks.iter().any(|&(a, b)| x >= a && x <= b), "x = {x}");
+        }
     }
 
     #[test]
