@@ -104,10 +104,11 @@ fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
 }
 
 /// a · b with eight partial sums (a fixed order: the same bits on every ISA): partial sum w
-/// takes the products of the entries w, w + 8, w + 16, … in turn, then ((s0 + s4) + (s1 + s5))
-/// + ((s2 + s6) + (s3 + s7)) and the remainder in order. The sums are held as two rows of four
-/// (s0..s3 and s4..s7, each a vector of contiguous lanes, added lane by lane) so that the
-/// compiler keeps them in vector registers instead of shuffling pairs.
+/// takes the products of the entries w, w + 8, w + 16, … in turn; the sum is then
+/// ((s0 + s4) + (s1 + s5)) + ((s2 + s6) + (s3 + s7)), and the remainder added in order. The
+/// sums are held as two rows of four (s0..s3 and s4..s7, each a vector of contiguous lanes,
+/// added lane by lane) so that the compiler keeps them in vector registers instead of
+/// shuffling pairs.
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
