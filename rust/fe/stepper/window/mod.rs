@@ -19,6 +19,7 @@ mod basis;
 mod blocks;
 mod many;
 mod rear;
+mod still;
 mod streamed;
 mod tail;
 #[cfg(test)]
@@ -257,9 +258,8 @@ struct WindowRun<'a> {
     /// The least margins seen (m): front cut ahead of the front axle, rear axle ahead of the rear cut.
     ahead_seen: f64,
     behind_seen: f64,
-    /// The blocks whose DOFs every section and every deck end reads (first, last; None: none).
-    section_blocks: Vec<Option<(usize, usize)>>,
-    end_blocks: Vec<Option<(usize, usize)>>,
+    /// The blocks every section and deck end reads (still.rs).
+    still: still::Reach,
 }
 
 /// The window's restricted matrices on lo..hi and their signature.
@@ -349,18 +349,7 @@ impl<'a> WindowRun<'a> {
             p.ext = vec![[0.0; 4]; p.funcs.len()];
             p.recent = vec![[0.0; 3]; p.funcs.len()];
         }
-        let reach = |fs: &[&[(usize, f64)]]| -> Option<(usize, usize)> {
-            let mut dofs = fs.iter().flat_map(|f| f.iter().map(|&(d, _)| d));
-            let first = dofs.next()?;
-            let (lo, hi) = dofs.fold((first, first), |(l, h), d| (l.min(d), h.max(d)));
-            // A DOF in no block: never still (blocks 0 to past the last).
-            Some(match (block_of_dof(&blocks, lo), block_of_dof(&blocks, hi)) {
-                (Some(l), Some(h)) => (l, h),
-                _ => (0, usize::MAX),
-            })
-        };
-        let section_blocks = pr.sections.iter().map(|s| reach(&[&s.disp, &s.rotation, &s.moment])).collect();
-        let end_blocks = pr.ends.iter().map(|s| reach(&[&s.disp, &s.rotation])).collect();
+        let still = still::Reach::of(&blocks, pr);
         let max_wheel_load = model.static_wheel_loads.iter().fold(0.0f64, |p, x| p.max(x.abs())).max(1.0);
         info.max_window_dofs = hi - lo;
         let mut run = WindowRun {
@@ -394,8 +383,7 @@ impl<'a> WindowRun<'a> {
             max_wheel_load,
             ahead_seen: f64::INFINITY,
             behind_seen: f64::INFINITY,
-            section_blocks,
-            end_blocks,
+            still,
         };
         run.track_scales();
         run.set_still();
@@ -574,18 +562,6 @@ impl<'a> WindowRun<'a> {
         self.q.set(&nm, &self.u[nlo..nhi], &self.v[nlo..nhi], &self.a[nlo..nhi]);
         self.set_still();
         Ok(())
-    }
-
-    /// The sections and deck ends whose DOFs stay exactly zero until the next jump, for the
-    /// peaks (`Member::set_still`): those reading only blocks ahead of the window (never
-    /// written before they enter it) or behind the tail's far end (zeroed when they left the
-    /// window and when dropped from the tail, or at t = 0 behind the first window).
-    fn set_still(&mut self) {
-        let live = self.tail.blocks.first().map_or(self.b_lo, |j| j.block).min(self.b_lo);
-        let b_hi = self.b_hi;
-        let still = |r: &Option<(usize, usize)>| r.is_none_or(|(lo, hi)| hi < live || lo >= b_hi);
-        let (sb, eb) = (&self.section_blocks, &self.end_blocks);
-        self.member.set_still(|i| still(&sb[i]), |i| still(&eb[i]));
     }
 }
 
