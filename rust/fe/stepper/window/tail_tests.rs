@@ -179,15 +179,8 @@ fn the_tail_system_is_the_whole_matrices_block_by_block() {
     }
     let kh = &full[0] + &full[1] * a0 + &full[2] * a1;
     let sol = kh.lu().solve(&exact).unwrap();
-    let mut in_order = y.clone();
     sys.solve(&mut y);
     for i in 0..n {
         assert!((y[i] - sol[i]).abs() <= 1e-13 * sol.amax(), "solve at {i}: {} vs {}", y[i], sol[i]);
     }
-    // The blocks' modes' rows taken block by block in turn: the envelope's rows in order, bit for bit.
-    assert!(sys.solve_in_order(&mut in_order), "the blocks' modes' rows are independent here");
-    assert_eq!(
-        y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-        in_order.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-    );
 }

@@ -44,10 +44,6 @@ pub(in crate::fe::stepper::window) struct TailSystem {
     row_ptr: Vec<usize>,
     l: Vec<f64>,
     work: Vec<f64>,
-    /// Each block's positions in the factor's order (first, modes, all) when its modes' rows
-    /// reach only its own modes and no other block's rows reach them (`solve_split`); None
-    /// when not.
-    segs: Option<Vec<(usize, usize, usize)>>,
 }
 
 /// A block given to `TailSystem::new`: its first coordinate, its boundary's coordinates (the
@@ -69,7 +65,6 @@ impl BlockMats<'_> {
 
 multiversion! { fn gather_isa<>(blocks: &[Dense], q1: &[f64], q2: &[f64], y: &mut [f64]) => gather_kernel }
 multiversion! { fn solve_isa<>(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) => solve_kernel }
-multiversion! { fn solve_split_isa<>(l: &[f64], row_ptr: &[usize], first: &[usize], segs: &[(usize, usize, usize)], x: &mut [f64]) => solve_split_kernel }
 
 /// y = M q₁ + C q₂ of every block.
 #[inline(always)]
@@ -140,100 +135,19 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 fn solve_kernel(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) {
     let n = first.len();
     for p in 0..n {
-        forward_row(l, row_ptr, first, x, p);
+        let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
+        let len = p - f;
+        x[p] = (x[p] - dot(&r[..len], &x[f..p])) / r[len];
     }
     for p in (0..n).rev() {
-        backward_row(l, row_ptr, first, x, p);
-    }
-}
-
-/// Row p of the forward substitution: x_p ← (x_p − L_p,f..p · x_f..p) / L_pp.
-#[inline(always)]
-fn forward_row(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64], p: usize) {
-    let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
-    let len = p - f;
-    x[p] = (x[p] - dot(&r[..len], &x[f..p])) / r[len];
-}
-
-/// Row p of the backward substitution: x_p ← x_p / L_pp, then x_f..p −= L_p,f..p x_p.
-#[inline(always)]
-fn backward_row(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64], p: usize) {
-    let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
-    let len = p - f;
-    let xp = x[p] / r[len];
-    x[p] = xp;
-    for (xi, li) in x[f..p].iter_mut().zip(&r[..len]) {
-        *xi -= li * xp;
-    }
-}
-
-/// Blocks whose modes' rows `solve_split_kernel` takes in turn, a row of each.
-const SPLIT_GROUP: usize = 4;
-
-/// `solve_kernel`'s result bit for bit, its rows in another order: every row computed as
-/// there, from the same values, and every entry of x updated by the same rows in the same
-/// order. A block's modes' rows (positions s..s + m of block (s, m, e)) reach only its own
-/// modes and no other block's rows reach them, and its boundary rows (s + m..e) reach its own
-/// coordinates and the previous block's boundary only (checked in `TailSystem::new`); so
-/// forward, the modes' rows of different blocks are independent of each other and of every
-/// boundary row, and the boundary rows come after them in their order; backward, the boundary
-/// rows first in their order (they update only boundary coordinates and their own block's
-/// modes), then each block's modes' rows. The modes' rows of `SPLIT_GROUP` blocks are taken a
-/// row of each in turn: independent chains of divisions the processor overlaps (one block's
-/// rows alone wait on each division in turn).
-#[inline(always)]
-fn solve_split_kernel(l: &[f64], row_ptr: &[usize], first: &[usize], segs: &[(usize, usize, usize)], x: &mut [f64]) {
-    for g in segs.chunks(SPLIT_GROUP) {
-        let most = g.iter().map(|s| s.1).max().unwrap_or(0);
-        for r in 0..most {
-            for &(s, m, _) in g {
-                if r < m {
-                    forward_row(l, row_ptr, first, x, s + r);
-                }
-            }
+        let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
+        let len = p - f;
+        let xp = x[p] / r[len];
+        x[p] = xp;
+        for (xi, li) in x[f..p].iter_mut().zip(&r[..len]) {
+            *xi -= li * xp;
         }
     }
-    for &(s, m, e) in segs {
-        for p in s + m..e {
-            forward_row(l, row_ptr, first, x, p);
-        }
-    }
-    for &(s, m, e) in segs.iter().rev() {
-        for p in (s + m..e).rev() {
-            backward_row(l, row_ptr, first, x, p);
-        }
-    }
-    for g in segs.chunks(SPLIT_GROUP) {
-        let most = g.iter().map(|s| s.1).max().unwrap_or(0);
-        for r in (0..most).rev() {
-            for &(s, m, _) in g {
-                if r < m {
-                    backward_row(l, row_ptr, first, x, s + r);
-                }
-            }
-        }
-    }
-}
-
-/// The blocks' positions (first, modes, all) in the factor's order if `solve_split_kernel`
-/// may take its rows in its order: every row of a block's modes reaches back to the block's
-/// first position at the most, every boundary row not into another block's modes.
-fn split_segments(blocks: &[BlockMats<'_>], first: &[usize]) -> Option<Vec<(usize, usize, usize)>> {
-    let mut segs = Vec::with_capacity(blocks.len());
-    let mut s = 0;
-    for b in blocks {
-        let (m, e) = (b.keep.len() - b.nb, s + b.keep.len());
-        segs.push((s, m, e));
-        s = e;
-    }
-    for (i, &(s, m, e)) in segs.iter().enumerate() {
-        // The earliest position a boundary row may reach: the previous block's boundary.
-        let floor = if i == 0 { 0 } else { segs[i - 1].0 + segs[i - 1].1 };
-        if (s..s + m).any(|p| first[p] < s) || (s + m..e).any(|p| first[p] < floor) {
-            return None;
-        }
-    }
-    Some(segs)
 }
 
 impl TailSystem {
@@ -321,8 +235,7 @@ impl TailSystem {
             }
             l[rp + p - fp] = d.sqrt();
         }
-        let segs = split_segments(blocks, &first);
-        Ok(TailSystem { n, blocks: dense, coup: mc, perm, first, row_ptr, l, work: vec![0.0; n], segs })
+        Ok(TailSystem { n, blocks: dense, coup: mc, perm, first, row_ptr, l, work: vec![0.0; n] })
     }
 
     /// y = M q₁ + C q₂ (tail coordinates).
@@ -340,28 +253,10 @@ impl TailSystem {
         for (w, &c) in self.work.iter_mut().zip(&self.perm) {
             *w = x[c];
         }
-        let isa = crate::fe::simd::isa();
-        match &self.segs {
-            Some(segs) => solve_split_isa(isa, &self.l, &self.row_ptr, &self.first, segs, &mut self.work),
-            None => solve_isa(isa, &self.l, &self.row_ptr, &self.first, &mut self.work),
-        }
-        for (w, &c) in self.work.iter().zip(&self.perm) {
-            x[c] = *w;
-        }
-    }
-
-    /// x ← Â⁻¹ x by the envelope's rows in their order (`solve_kernel`), and whether `solve`
-    /// takes them in `solve_split_kernel`'s order: for the tests that compare them.
-    #[cfg(test)]
-    pub(in crate::fe::stepper::window) fn solve_in_order(&mut self, x: &mut [f64]) -> bool {
-        for (w, &c) in self.work.iter_mut().zip(&self.perm) {
-            *w = x[c];
-        }
         solve_isa(crate::fe::simd::isa(), &self.l, &self.row_ptr, &self.first, &mut self.work);
         for (w, &c) in self.work.iter().zip(&self.perm) {
             x[c] = *w;
         }
-        self.segs.is_some()
     }
 }
 
