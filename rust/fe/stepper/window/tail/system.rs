@@ -103,27 +103,20 @@ fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
     }
 }
 
-/// a · b with eight partial sums (a fixed order: the same bits on every ISA): partial sum w
-/// takes the products of the entries w, w + 8, w + 16, … in turn; the sum is then
-/// ((s0 + s4) + (s1 + s5)) + ((s2 + s6) + (s3 + s7)), and the remainder added in order. The
-/// sums are held as two rows of four (s0..s3 and s4..s7, each a vector of contiguous lanes,
-/// added lane by lane) so that the compiler keeps them in vector registers instead of
-/// shuffling pairs.
+/// a · b with eight partial sums (a fixed order: the same bits on every ISA).
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
     let b = &b[..n];
-    let (mut lo, mut hi) = ([0.0f64; 4], [0.0f64; 4]);
+    let mut acc = [0.0f64; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
-        for w in 0..4 {
-            lo[w] += x[w] * y[w];
-            hi[w] += x[w + 4] * y[w + 4];
+        for w in 0..8 {
+            acc[w] += x[w] * y[w];
         }
     }
-    let t = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
-    let mut s = (t[0] + t[1]) + (t[2] + t[3]);
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
     for (x, y) in ra.iter().zip(rb) {
         s += x * y;
     }
