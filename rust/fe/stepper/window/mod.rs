@@ -19,6 +19,7 @@ mod basis;
 mod blocks;
 mod many;
 mod rear;
+mod still;
 mod streamed;
 mod tail;
 #[cfg(test)]
@@ -257,6 +258,8 @@ struct WindowRun<'a> {
     /// The least margins seen (m): front cut ahead of the front axle, rear axle ahead of the rear cut.
     ahead_seen: f64,
     behind_seen: f64,
+    /// The blocks every section and deck end reads (still.rs).
+    still: still::Reach,
 }
 
 /// The window's restricted matrices on lo..hi and their signature.
@@ -346,6 +349,7 @@ impl<'a> WindowRun<'a> {
             p.ext = vec![[0.0; 4]; p.funcs.len()];
             p.recent = vec![[0.0; 3]; p.funcs.len()];
         }
+        let still = still::Reach::of(&blocks, pr);
         let max_wheel_load = model.static_wheel_loads.iter().fold(0.0f64, |p, x| p.max(x.abs())).max(1.0);
         info.max_window_dofs = hi - lo;
         let mut run = WindowRun {
@@ -379,8 +383,10 @@ impl<'a> WindowRun<'a> {
             max_wheel_load,
             ahead_seen: f64::INFINITY,
             behind_seen: f64::INFINITY,
+            still,
         };
         run.track_scales();
+        run.set_still();
         run.shared.setup_s = t0.elapsed().as_secs_f64();
         Ok(run)
     }
@@ -554,6 +560,7 @@ impl<'a> WindowRun<'a> {
         self.info.max_window_dofs = self.info.max_window_dofs.max(nhi - nlo);
         self.shared.cache.reset(nlo, nhi - nlo);
         self.q.set(&nm, &self.u[nlo..nhi], &self.v[nlo..nhi], &self.a[nlo..nhi]);
+        self.set_still();
         Ok(())
     }
 }

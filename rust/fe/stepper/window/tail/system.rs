@@ -252,3 +252,47 @@ impl TailSystem {
         }
     }
 }
+
+multiversion! {
+    /// The probe DOFs' values of one tail block (tail.rs, `Tail::advance`): `out` = [T y, T ẏ,
+    /// T ÿ] (three rows of np) of its rows T (np × k, by columns) of the basis.
+    pub(in crate::fe::stepper::window) fn probe_sums<>(t: &[f64], np: usize, y: &[f64], yv: &[f64], ya: &[f64], out: &mut [f64]) => probe_sums_kernel
+}
+
+/// Each sum from +0 over the block's coordinates j in order (the products added one by one),
+/// W probes at a time held in registers.
+#[inline(always)]
+fn probe_sums_kernel(t: &[f64], np: usize, y: &[f64], yv: &[f64], ya: &[f64], out: &mut [f64]) {
+    assert!(t.len() == np * y.len() && yv.len() == y.len() && ya.len() == y.len() && out.len() == 3 * np);
+    let mut i = 0;
+    while i + 8 <= np {
+        probe_lanes::<8>(t, np, i, [y, yv, ya], out);
+        i += 8;
+    }
+    if i + 4 <= np {
+        probe_lanes::<4>(t, np, i, [y, yv, ya], out);
+        i += 4;
+    }
+    while i < np {
+        probe_lanes::<1>(t, np, i, [y, yv, ya], out);
+        i += 1;
+    }
+}
+
+/// Probes i..i + W of `probe_sums`.
+#[inline(always)]
+fn probe_lanes<const W: usize>(t: &[f64], np: usize, i: usize, x: [&[f64]; 3], out: &mut [f64]) {
+    let [y, yv, ya] = x;
+    let (mut su, mut sv, mut sa) = ([0.0f64; W], [0.0f64; W], [0.0f64; W]);
+    for (j, ((&yj, &vj), &aj)) in y.iter().zip(yv).zip(ya).enumerate() {
+        let col: &[f64; W] = t[j * np + i..j * np + i + W].try_into().expect("W lanes");
+        for l in 0..W {
+            su[l] += col[l] * yj;
+            sv[l] += col[l] * vj;
+            sa[l] += col[l] * aj;
+        }
+    }
+    out[i..i + W].copy_from_slice(&su);
+    out[np + i..np + i + W].copy_from_slice(&sv);
+    out[2 * np + i..2 * np + i + W].copy_from_slice(&sa);
+}
