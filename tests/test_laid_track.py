@@ -65,6 +65,10 @@ def test_the_deck_responds_as_on_the_track_under_the_whole_train(speed_kmh):
         x, y = np.asarray(x), np.asarray(y)
         assert x.shape == y.shape and x.size, k
         assert np.abs(x - y).max() <= 1e-6 * np.abs(x).max(), k
+    # A moving force's largest load is its load (no parabola over the ramp's corner), its least 0 (off the track).
+    loads = np.asarray(whole.static_contact_force)
+    assert laid.summary()["contact"]["max_force_N"] == loads.max() == whole.summary()["contact"]["max_force_N"]
+    assert laid.summary()["contact"]["min_force_N"] == 0.0
     sw, sl = whole.summary()["spans"], laid.summary()["spans"]
     assert len(sw) == len(sl) == 1
     for k in ("midspan_max_deflection_m", "midspan_max_abs_acceleration_mps2"):

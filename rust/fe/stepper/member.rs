@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::columns::ColumnCache;
 use super::flexibility::Flexibility;
-use super::peaks::Peaks;
+use super::peaks::{Peaks, Sampled};
 use super::{RunInfo, RunOutput, Shared};
 use crate::error::{Result, TtbiError};
 use crate::fe::contact::ContactNewton;
@@ -269,7 +269,11 @@ impl<'a> Member<'a> {
             .iter()
             .map(|d| (d.x_start, d.x_start + d.nodes_x.last().copied().unwrap_or(0.0)))
             .collect();
-        let peaks = Peaks::start(&probes, StateView { u: &u, v: &v, a: &a, k: 1, m: 0 }, decks, nw, nz);
+        let mut peaks = Peaks::start(&probes, StateView { u: &u, v: &v, a: &a, k: 1, m: 0 }, decks, nw, nz);
+        for w in (0..nw).filter(|&w| model.wheels[w].contact.is_none()) {
+            // A moving force's load is known between steps: its extremes are the samples'.
+            (peaks.contact[w], peaks.contact_on_deck[w]) = (Sampled::exact(), Sampled::exact());
+        }
         let mut s = Member {
             model,
             nm,

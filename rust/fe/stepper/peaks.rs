@@ -81,12 +81,21 @@ pub struct Sampled {
     /// Samples in (y0, y1): 0, 1 or 2 (fewer after a gap).
     n: u8,
     unilateral: bool,
+    /// Whether extremes between samples are sought (false for a prescribed load, `exact`).
+    refine: bool,
     pub range: Option<Range>,
 }
 
 impl Sampled {
     pub fn new(unilateral: bool) -> Sampled {
-        Sampled { y0: 0.0, y1: 0.0, n: 0, unilateral, range: None }
+        Sampled { y0: 0.0, y1: 0.0, n: 0, unilateral, refine: true, range: None }
+    }
+
+    /// A quantity known between its samples, its extremes the samples' (a moving force's load:
+    /// constant, or taken up and given back over a laid track's ramp, whose plateau a parabola
+    /// through its corner would overshoot).
+    pub fn exact() -> Sampled {
+        Sampled { refine: false, ..Sampled::new(false) }
     }
 
     /// A sample y at time t, dt after the previous one (when there is one).
@@ -95,7 +104,7 @@ impl Sampled {
             None => self.range = Some(Range::at(y, t)),
             Some(r) => r.offer(y, t),
         }
-        if self.n == 2 {
+        if self.refine && self.n == 2 {
             let (y0, y1) = (self.y0, self.y1);
             let c = y - 2.0 * y1 + y0;
             let kink = self.unilateral && (y0 <= 0.0 || y1 <= 0.0 || y <= 0.0);
