@@ -235,9 +235,6 @@ def test_quantity_out_of_range_on_the_command_line(key, v, tmp_path):
 
 
 # ============================================================================ 2. counts and choices
-_MF = {"type": "moving_force", "axle_loads_N": [1e5, 1e5], "axle_offsets_m": [0.0, 2.5]}
-
-
 @pytest.mark.parametrize("d, needle", [
     ({"train": {"cars": 0}}, "train.cars"),
     ({"train": {"cars": 2.5}}, "train.cars"),
@@ -262,18 +259,7 @@ _MF = {"type": "moving_force", "axle_loads_N": [1e5, 1e5], "axle_offsets_m": [0.
     pytest.param({"solver": {"window": {"ahead_m": 60.0}}}, "solver.window", id="window_margin_missing"),
     pytest.param({"solver": {"window": {"ahead_m": 60.0, "behind_m": 40.0, "ahaed_m": 1.0}}}, "solver.window",
                  id="window_margin_unknown_key"),
-    # track.laid_beyond_decks_m (the core's rule, rust/spec/rules.rs): at least 60 m (the 20 m load ramp and 40 m
-    # more), on a rail, not with max_train_length_m, for moving forces only.
-    pytest.param({"track": {"laid_beyond_decks_m": 30.0}, "train": {"vehicles": [_MF]}}, "track.laid_beyond_decks_m = 30.0: must be a length of at least 60 m",
-                 id="laid_too_short"),
-    pytest.param({"track": {"laid_beyond_decks_m": INF}, "train": {"vehicles": [_MF]}}, "track.laid_beyond_decks_m = inf: must be finite",
-                 id="laid_inf"),
-    pytest.param({"track": {"laid_beyond_decks_m": 100.0}}, "track.laid_beyond_decks_m = 100.0: vehicle 0 of the train is not a moving force",
-                 id="laid_under_cars"),
-    pytest.param({"track": {"laid_beyond_decks_m": 100.0, "max_train_length_m": 500.0}, "train": {"vehicles": [_MF]}},
-                 "track.laid_beyond_decks_m = 100.0 with track.max_train_length_m set", id="laid_and_max_train_length"),
-    pytest.param({"track": {"laid_beyond_decks_m": 100.0, "preset": "none"}, "train": {"vehicles": [_MF]}},
-                 "track.laid_beyond_decks_m = 100.0: track.preset = 'none' has no track to lay", id="laid_without_rail"),
+    # (track.laid_beyond_decks_m's refusals: tests/test_laid_track.py)
     ({"solver": {"newmark_beta": 0.1}}, "solver.newmark_beta"),
     ({"solver": {"newmark_gamma": 0.4}}, "newmark_gamma"),
     ({"irregularity": {"type": "fractal"}}, "irregularity.type"),

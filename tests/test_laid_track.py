@@ -22,6 +22,8 @@ import pytest
 import ttbi
 from ttbi.schema.trains import hslm_a_axles
 
+INF = float("inf")
+
 DECK_HISTORIES = ("section_displacement", "section_velocity", "section_acceleration", "section_moment", "section_shear",
                   "section_rotation", "deck_end_displacement", "deck_end_rotation")
 
@@ -132,3 +134,29 @@ def test_a_case_laid_beyond_the_decks_is_assessed():
     a = ttbi.assess(c, 160.0, figures=False, interaction=False, universal=["HSLM-A1"], engine="screen")
     assert "track laid 80 m beyond the decks" in a.checks["deck_acceleration"]["note"]
     assert not a.failed_runs
+
+
+_MF = {"type": "moving_force", "axle_loads_N": [1e5, 1e5], "axle_offsets_m": [0.0, 2.5]}
+
+
+@pytest.mark.parametrize("d, needle", [
+    # The bad-input catalogue's contract (tests/test_bad_input_catalogue.py) for the core's rule
+    # (rust/spec/rules.rs): at least 60 m (the 20 m load ramp and 40 m more), on a rail, not with
+    # max_train_length_m, for moving forces only.
+    pytest.param({"track": {"laid_beyond_decks_m": 30.0}, "train": {"vehicles": [_MF]}}, "track.laid_beyond_decks_m = 30.0: must be a length of at least 60 m",
+                 id="laid_too_short"),
+    pytest.param({"track": {"laid_beyond_decks_m": INF}, "train": {"vehicles": [_MF]}}, "track.laid_beyond_decks_m = inf: must be finite",
+                 id="laid_inf"),
+    pytest.param({"track": {"laid_beyond_decks_m": 100.0}}, "track.laid_beyond_decks_m = 100.0: vehicle 0 of the train is not a moving force",
+                 id="laid_under_cars"),
+    pytest.param({"track": {"laid_beyond_decks_m": 100.0, "max_train_length_m": 500.0}, "train": {"vehicles": [_MF]}},
+                 "track.laid_beyond_decks_m = 100.0 with track.max_train_length_m set", id="laid_and_max_train_length"),
+    pytest.param({"track": {"laid_beyond_decks_m": 100.0, "preset": "none"}, "train": {"vehicles": [_MF]}},
+                 "track.laid_beyond_decks_m = 100.0: track.preset = 'none' has no track to lay", id="laid_without_rail"),
+])
+def test_a_laid_track_is_refused_for_what_it_cannot_carry(d, needle):
+    """Refused when the case is made (ttbi.CaseError naming the field, the value and what is
+    allowed), each branch of the rule by its own words."""
+    with pytest.raises(ttbi.CaseError) as e:
+        ttbi.Case.from_dict(d)
+    assert needle in str(e.value), (needle, str(e.value))
