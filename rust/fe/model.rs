@@ -235,6 +235,18 @@ impl Model {
         self.layout.front_axle_x0 + self.spec.speed_mps * t - self.wheels[w].offset
     }
 
+    /// The load (N, downward) a moving force `w` applies at time t: its own, or on a track laid
+    /// beyond the decks the part of it that its position carries (`Layout::load_fraction`).
+    #[inline]
+    pub fn prescribed_load(&self, w: usize, t: f64) -> f64 {
+        let load = self.wheels[w].load;
+        if self.layout.load_zone.is_some() {
+            load * self.layout.load_fraction(self.wheel_x(w, t))
+        } else {
+            load
+        }
+    }
+
     /// Global gravity load vector of the vehicles (N).
     pub fn vehicle_gravity(&self) -> DVector<f64> {
         let mut f = DVector::zeros(self.n_z);

@@ -58,12 +58,7 @@ fn solve_at(model: &Model, k_fact: &mut Cholesky, t: f64) -> Result<StaticState>
 
     let cw = &model.contact_wheels;
     let nc = cw.len();
-    // (on a track laid beyond the decks, the part of its load an axle carries where it stands)
-    let prescribed: Vec<f64> = if model.layout.load_zone.is_some() {
-        model.wheels.iter().enumerate().map(|(i, w)| w.load * model.layout.load_fraction(model.wheel_x(i, t))).collect()
-    } else {
-        model.wheels.iter().map(|w| w.load).collect()
-    };
+    let prescribed: Vec<f64> = (0..nw).map(|w| model.prescribed_load(w, t)).collect();
     let mut hints = vec![0usize; nw];
     let r: Vec<f64> = (0..nw).map(|w| model.profile.at(model.wheel_x(w, t), &mut hints[w])).collect();
     // δ0 of contact wheel i without vehicle motion: r − H_cp F_p.

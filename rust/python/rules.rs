@@ -33,18 +33,22 @@ pub(super) fn approach_error(py: Python<'_>, approach_m: f64, total_deck_length_
     call(py, move || Ok(message(crate::spec::approach_rule(approach_m, total_deck_length_m))))
 }
 
-/// None if a track laid `laid_m` beyond the decks is allowed (on a rail, without
-/// track.max_train_length_m, `not_moving` the first vehicle that is not a moving force), else the message.
+/// None if a track laid `laid_m` beyond the decks is allowed (on the rail of `track_preset`, as
+/// the spec names it, without track.max_train_length_m, `not_moving` the first vehicle that is
+/// not a moving force), else the message.
 #[pyfunction]
-#[pyo3(signature = (laid_m, has_rail, max_train_length_set, not_moving))]
+#[pyo3(signature = (laid_m, track_preset, max_train_length_set, not_moving))]
 pub(super) fn laid_beyond_decks_error(
     py: Python<'_>,
     laid_m: f64,
-    has_rail: bool,
+    track_preset: String,
     max_train_length_set: bool,
     not_moving: Option<usize>,
 ) -> PyResult<Option<String>> {
     call(py, move || {
+        let preset: crate::spec::TrackPreset = serde_json::from_value(serde_json::Value::String(track_preset))
+            .map_err(|e| TtbiError::InvalidInput(format!("track.preset: {e}")))?;
+        let has_rail = preset != crate::spec::TrackPreset::None;
         Ok(message(crate::spec::laid_beyond_decks_rule(laid_m, has_rail, max_train_length_set, not_moving)))
     })
 }

@@ -443,7 +443,7 @@ class Case:
         laid = self.track.laid_beyond_decks_m
         if not msg and laid is not None:
             moving = [isinstance(v, MovingForce) for v in self.train.resolved_vehicles]
-            msg = _core.laid_beyond_decks_error(float(laid), self.track.preset != "none", self.track.max_train_length_m is not None,
+            msg = _core.laid_beyond_decks_error(float(laid), self.track.preset, self.track.max_train_length_m is not None,
                                                 moving.index(False) if False in moving else None)
         if msg:
             raise CaseError(msg)

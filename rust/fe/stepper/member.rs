@@ -343,14 +343,10 @@ impl<'a> Member<'a> {
         let ramped = model.layout.load_zone.is_some();
         for (w, wh) in model.wheels.iter().enumerate() {
             if wh.contact.is_none() {
-                // On a track laid beyond the decks, the axle's load as it is taken up or given
-                // back (its force recorded as applied); else the load itself, the same bits.
-                let load = if ramped {
-                    self.f_all[w] = wh.load * model.layout.load_fraction(model.wheel_x(w, t));
-                    self.f_all[w]
-                } else {
-                    wh.load
-                };
+                let load = model.prescribed_load(w, t);
+                if ramped {
+                    self.f_all[w] = load; // (taken up or given back: its force recorded as applied)
+                }
                 for &(d, c) in &self.funcs[w][..self.nfun[w]] {
                     out(d, c * load);
                 }
