@@ -11,26 +11,28 @@ use crate::fe::assembly::Csc;
 use crate::fe::low_rank::LowRank;
 
 /// A tail block leaves out the fixed-interface modes of least reach at its deck's probes while
-/// their reach summed (at joining and at every later pruning, `Tail::prune`) stays within this
-/// fraction of every probe's peak. Measured on 12 × 30 m (dt 2 ms), worst history over its peak
-/// against the full model: 3e-3 → 1.7e-4 (324 tail coordinates), 1e-3 → 1.7e-5 (784), 2e-4 →
-/// 7e-6 (1 597), 1e-5 → 3.8e-6 (2 690); keeping the modes up to a frequency instead (60 or
-/// 150 Hz, 314 or 1 331 coordinates) → 1.6e-4 either way: what matters is above 150 Hz.
-pub(super) const TAIL_MODE_TOL: f64 = 1e-3;
+/// their reach summed, each aged as it decays (`LeftOut`: at joining and at every later
+/// pruning, `Tail::prune`), stays within this fraction of every probe's peak. Measured against
+/// the full model, worst history over its peak: 16 × 30 m (dt 2 ms) 2.5e-5 at 1e-4 (the tail
+/// at most 1 198 coordinates), 4.1e-6 at 3e-5 (1 827), 4.6e-4 at 1e-3; never aged (before),
+/// 1e-3 gave 1.7e-5 on 16 × 30 m. Keeping the modes up to a frequency instead
+/// (60 or 150 Hz) → 1.6e-4 either way: what matters is above 150 Hz.
+pub(super) const TAIL_MODE_TOL: f64 = 1e-4;
 /// ... but at a probe whose present motion (its modes' reach summed) could still reach its
 /// peaks (beyond the smaller of its largest value and minus its least so far, widened by this
 /// fraction of its peak), only this fraction: the tail must not move the every-step extremes
 /// by more than 1e-6 (measured without it: 1.7e-6 of a deck's peak acceleration on the 3-span
 /// continuous unit). The same tolerance drops a block at the far end (rear.rs).
 pub(super) const DROP_TOL: f64 = 1e-6;
-/// When a block joins the tail, next to the window, it leaves out only a hundredth of the budget
-/// (`TAIL_MODE_TOL`), the rest as its motion decays (`Tail::prune`): what it leaves out disturbs
+/// When a block joins the tail, next to the window, it leaves out only a tenth of the budget
+/// (`TAIL_MODE_TOL`; 1e-5, as when the budget was 1e-3 and this a hundredth), the rest as its
+/// motion decays (`Tail::prune`): what it leaves out disturbs
 /// the deck ahead of it, still in the window under the train, through the rail. Measured: a
 /// budget of 1e-3 at joining moved the 3-span continuous unit's peak acceleration by 1.7e-6
 /// (over the 1e-6 of the extremes; 4.0e-7 at a tenth); a tenth left 1.7e-4 in a deck's
 /// acceleration history on 20/25/30 m spans (7.5e-5 at a hundredth, 869 tail coordinates
 /// against 843).
-pub(super) const JOIN_SHARE: f64 = 0.01;
+pub(super) const JOIN_SHARE: f64 = 0.1;
 
 /// The modes' block of a basis's reduced mass, Φᵀ M_II Φ, is set to I exactly when no entry
 /// is further from it than this (rounding: the eigenvectors' orthonormality, ~1e-13).
@@ -49,6 +51,11 @@ pub(super) struct Reduced {
     pub(super) k: DMatrix<f64>,
     /// ω (rad/s) of every fixed-interface mode, ascending (coordinate nb + j).
     omega: Vec<f64>,
+    /// The least rate (1/s) at which the amplitude of the interior's free vibration decays: half
+    /// the least eigenvalue of the modes' reduced damping Φᵀ C Φ (mass-normalised: the energy
+    /// E of the modes, with the boundary held, falls as dE/dt = −η̇ᵀ Φᵀ C Φ η̇ ≤ −λ_min |η̇|², on
+    /// average twice λ_min/2 E), at least 0.
+    pub(super) decay: f64,
 }
 
 /// A probe of a block's deck for the choice of modes: (block row, coefficient) terms, whether
@@ -116,7 +123,12 @@ impl Reduced {
     /// five are alive at once; measured (heaptrack, 64 × 30 m, the approach track's block of
     /// 1 140 DOFs) 170 MiB alive at this function's peak when every dense copy of M, K, C and
     /// each product's transposes were held.
-    pub(super) fn new(m: &Csc, k: &Csc, c: &Csc, lr: &LowRank, bnd: &[usize]) -> Result<Reduced> {
+    ///
+    /// `with_modes` false: no fixed-interface mode at all, the eigenproblem not solved (a block
+    /// without a deck has no probe, so every mode has no reach and is left out when it joins:
+    /// on 64 × 30 m the dense eigenproblem of the approach track's 1 140 DOFs was ≈ 10 % of the
+    /// passage, for modes all left out).
+    pub(super) fn new(m: &Csc, k: &Csc, c: &Csc, lr: &LowRank, bnd: &[usize], with_modes: bool) -> Result<Reduced> {
         let n = m.n;
         let inner: Vec<usize> = (0..n).filter(|i| bnd.binary_search(i).is_err()).collect();
         let nb = bnd.len();
@@ -136,19 +148,22 @@ impl Reduced {
         drop(k_ib);
         let (m_ii, _) = split(m, &at, ni, nb);
         let l = m_ii.cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
-        let x = l.solve_lower_triangular(&k_ii).ok_or_else(|| bad("mass factor is singular"))?;
-        drop(k_ii);
-        let mut a = l.solve_lower_triangular(&x.transpose()).ok_or_else(|| bad("mass factor is singular"))?;
-        drop(x);
-        a = (&a + a.transpose()) * 0.5;
-        let eig = nalgebra::SymmetricEigen::new(a);
-        let mut kept: Vec<usize> = (0..ni).collect();
-        kept.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-        let omega: Vec<f64> = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
-        let y = DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
-        drop(eig);
+        let (omega, y) = if with_modes {
+            let x = l.solve_lower_triangular(&k_ii).ok_or_else(|| bad("mass factor is singular"))?;
+            drop(k_ii);
+            let mut a = l.solve_lower_triangular(&x.transpose()).ok_or_else(|| bad("mass factor is singular"))?;
+            drop(x);
+            a = (&a + a.transpose()) * 0.5;
+            let eig = nalgebra::SymmetricEigen::new(a);
+            let mut kept: Vec<usize> = (0..ni).collect();
+            kept.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+            let omega: Vec<f64> = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+            (omega, DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]))
+        } else {
+            (Vec::new(), DMatrix::zeros(ni, 0))
+        };
         let phi = l.transpose().solve_upper_triangular(&y).ok_or_else(|| bad("mass factor is singular"))?;
-        let r = kept.len();
+        let r = omega.len();
         let mut t = DMatrix::zeros(n, nb + r);
         for (i, &b) in bnd.iter().enumerate() {
             t[(b, i)] = 1.0;
@@ -195,7 +210,18 @@ impl Reduced {
                 }
             }
         }
-        Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega })
+        let decay = if r == 0 {
+            0.0
+        } else {
+            let c_modes = c.view((nb, nb), (r, r)).into_owned();
+            let least = c_modes.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
+            if least.is_finite() {
+                (0.5 * least).max(0.0)
+            } else {
+                0.0
+            }
+        };
+        Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega, decay })
     }
 
     pub(super) fn size(&self) -> usize {
@@ -227,14 +253,15 @@ impl Reduced {
 
 /// Of the modes `cand` (coordinate, reach at every probe), those of least reach that can be
 /// left out while the reach left out (the largest of value, rate, acceleration), summed with
-/// `left` (what was left out before), stays within every probe's budget: `tol`, or `DROP_TOL`
-/// where the modes' reach summed could still reach the probe's peaks; `left` grows by them.
+/// `left` (what was left out before, at every probe), stays within every probe's budget: `tol`,
+/// or `DROP_TOL` where the modes' reach summed could still reach the probe's peaks. Returned
+/// with the reach each leaves out at every probe (for `LeftOut::add`).
 pub(super) fn leave_out(
     mut cand: Vec<(usize, Vec<[f64; 3]>)>,
     views: &[ProbeView],
-    left: &mut [f64],
+    left: &[f64],
     tol: f64,
-) -> Vec<usize> {
+) -> Vec<(usize, Vec<f64>)> {
     let budget: Vec<f64> = views
         .iter()
         .enumerate()
@@ -253,13 +280,52 @@ pub(super) fn leave_out(
     let worst = |r: &[f64; 3]| r[0].max(r[1]).max(r[2]);
     let top = |r: &[[f64; 3]]| r.iter().map(worst).fold(0.0f64, f64::max);
     cand.sort_by(|a, b| top(&a.1).total_cmp(&top(&b.1)));
+    let mut sum = left.to_vec();
     let mut out = Vec::new();
     for (c, r) in cand {
-        if !left.iter().zip(&r).zip(&budget).all(|((l, x), b)| l + worst(x) <= *b) {
+        if !sum.iter().zip(&r).zip(&budget).all(|((l, x), b)| l + worst(x) <= *b) {
             break;
         }
-        left.iter_mut().zip(&r).for_each(|(l, x)| *l += worst(x));
-        out.push(c);
+        sum.iter_mut().zip(&r).for_each(|(l, x)| *l += worst(x));
+        out.push((c, r.iter().map(worst).collect()));
     }
     out
+}
+
+/// What a tail block has left out at each probe of its deck (reach over the probe's peak),
+/// aged as its motion decays: the motion of the modes left out, had they been kept, would have
+/// decayed with the block's free vibration, at least as exp(−decay · Δt) (`Reduced::decay`).
+/// Held at its value when left out instead (as before), the budget filled within a few
+/// prunings and every block kept its modes to the far end (measured on 64 × 30 m, dt 1 ms: 60
+/// to 76 coordinates in each of 46 tail blocks, the tail 3 262 coordinates; aged, 4 or 5 in a
+/// block some 10 decks behind the train).
+pub(super) struct LeftOut {
+    reach: Vec<f64>,
+    /// The decay rate (1/s) and the time (s) it was last aged.
+    rate: f64,
+    t: f64,
+}
+
+impl LeftOut {
+    /// Nothing left out yet at `np` probes, at time t, aged at `rate`.
+    pub(super) fn new(np: usize, rate: f64, t: f64) -> LeftOut {
+        LeftOut { reach: vec![0.0; np], rate, t }
+    }
+
+    /// What is left out at every probe now.
+    pub(super) fn total(&self) -> &[f64] {
+        &self.reach
+    }
+
+    /// Age to time t (s).
+    pub(super) fn age(&mut self, t: f64) {
+        let f = (-self.rate * (t - self.t).max(0.0)).exp();
+        self.reach.iter_mut().for_each(|x| *x *= f);
+        self.t = t;
+    }
+
+    /// A mode left out with `reach` at every probe.
+    pub(super) fn add(&mut self, reach: &[f64]) {
+        self.reach.iter_mut().zip(reach).for_each(|(a, b)| *a += b);
+    }
 }

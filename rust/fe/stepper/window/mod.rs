@@ -16,6 +16,8 @@
 //! interior of least reach (`basis::TAIL_MODE_TOL`) when it joins the tail and later, and the blocks dropped
 //! at the tail's far end.
 mod basis;
+#[cfg(test)]
+mod basis_tests;
 mod blocks;
 mod many;
 mod rear;
@@ -534,7 +536,7 @@ impl<'a> WindowRun<'a> {
         if nlo > self.lo {
             let x_rear = self.member.x_rear(t);
             for b in self.b_lo..nb_lo {
-                self.depart(b, x_rear)?;
+                self.depart(b, x_rear, t)?;
             }
         }
         let (k, m, c, lr, sig) = restricted(self.model, nlo, nhi)?;

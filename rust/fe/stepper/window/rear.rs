@@ -39,17 +39,17 @@ fn boundary(mats: [&Csc; 3], s: usize, e: usize) -> Vec<usize> {
 impl WindowRun<'_> {
     /// Block b leaves the window into the tail: reduced onto its basis (found by its signature
     /// or built), its state projected; the change that made at its deck's probes is measured.
-    pub(super) fn depart(&mut self, b: usize, x_rear: f64) -> Result<()> {
+    pub(super) fn depart(&mut self, b: usize, x_rear: f64, t: f64) -> Result<()> {
         let (s, e) = (self.blocks.start[b], self.blocks.start[b + 1]);
         self.behind_seen = self.behind_seen.min(x_rear - self.blocks.x1[b]);
         let inf = &self.model.infra;
         let bnd = boundary([&inf.k, &inf.m, &inf.c], s, e);
         let (k, m, c, lr, sig) = restricted(self.model, s, e)?;
-        let sig = sig.with(&bnd);
-        let idx = self.bases.index_or(sig, || Reduced::new(&m, &k, &c, &lr, &bnd).map(Rc::new))?;
+        let deck = self.blocks.deck[b];
+        let sig = sig.with(&bnd).with(&[usize::from(deck.is_some())]);
+        let idx = self.bases.index_or(sig, || Reduced::new(&m, &k, &c, &lr, &bnd, deck.is_some()).map(Rc::new))?;
         let red = Rc::clone(self.bases.get(idx));
         self.bases.keep_recent(BASES_KEPT, usize::MAX);
-        let deck = self.blocks.deck[b];
         let mut dofs: Vec<usize> = deck
             .map(|dk| self.probes[dk].funcs.iter().flat_map(|(f, _)| f.iter().map(|&(d, _)| d)).collect())
             .unwrap_or_default();
@@ -70,7 +70,7 @@ impl WindowRun<'_> {
                 .collect()
             })
             .unwrap_or_default();
-        let (modes, lost) = self.tail.join(b, s, red, state, (dofs.clone(), views), JOIN_SHARE * TAIL_MODE_TOL);
+        let (modes, lost) = self.tail.join(b, s, red, state, (dofs.clone(), views), JOIN_SHARE * TAIL_MODE_TOL, t);
         self.info.max_modes_kept = self.info.max_modes_kept.max(modes);
         if deck.is_some() {
             // The displacement and rate lost at the probes; the acceleration once made consistent
@@ -143,7 +143,7 @@ impl WindowRun<'_> {
                 self.info.rear_cut_force_ratio = self.info.rear_cut_force_ratio.max(cut);
             }
         }
-        self.info.modes_pruned += self.tail.prune(TAIL_MODE_TOL);
+        self.info.modes_pruned += self.tail.prune(TAIL_MODE_TOL, t);
         self.checked_t = t;
         self.far_cut_recent = 0.0;
         for p in self.probes.iter_mut() {

@@ -28,7 +28,7 @@ use std::rc::Rc;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::basis::{leave_out, ProbeView, Reduced};
+use super::basis::{leave_out, LeftOut, ProbeView, Reduced};
 use crate::error::Result;
 use crate::fe::assembly::Csc;
 use crate::fe::low_rank::{LowRank, Term};
@@ -46,7 +46,7 @@ pub(super) struct Joined {
     off: usize,
     /// Its deck's probes (block rows, scales when it joined) and the reach left out at each.
     views: Vec<ProbeView>,
-    left: Vec<f64>,
+    left: LeftOut,
     /// The probe DOFs' accelerations before its last change (joining, pruning), until made
     /// consistent (`Tail::consistent`); empty when none is pending.
     a_before: Vec<f64>,
@@ -103,12 +103,17 @@ impl Tail {
         state: [&[f64]; 3],
         (probe_dofs, views): (Vec<usize>, Vec<ProbeView>),
         tol: f64,
+        t: f64,
     ) -> (usize, [Vec<f64>; 3]) {
         let nb = red.bnd.len();
         let full: Vec<DVector<f64>> = state.iter().map(|x| &red.p * DVector::from_column_slice(x)).collect();
         let cand = (nb..red.size()).map(|c| (c, red.reach(c, [full[0][c], full[1][c], full[2][c]], &views))).collect();
-        let mut left = vec![0.0; views.len()];
-        let mut out = leave_out(cand, &views, &mut left, tol);
+        let mut left = LeftOut::new(views.len(), red.decay, t);
+        let out = leave_out(cand, &views, left.total(), tol);
+        for (_, r) in &out {
+            left.add(r);
+        }
+        let mut out: Vec<usize> = out.into_iter().map(|(c, _)| c).collect();
         out.sort_unstable();
         let keep: Vec<usize> = (0..red.size()).filter(|c| out.binary_search(c).is_err()).collect();
         let off = self.y.len();
@@ -132,16 +137,22 @@ impl Tail {
 
     /// Every tail block leaves out the modes whose reach has decayed so far that, summed with
     /// what it left out before, it stays within `tol` at every probe of its deck (its
-    /// accelerations are made consistent again at the next `rebuild`). The modes left out.
-    pub(super) fn prune(&mut self, tol: f64) -> usize {
+    /// accelerations are made consistent again at the next `rebuild`), at time t (s); what it
+    /// left out before aged to t first (`LeftOut`). The modes left out.
+    pub(super) fn prune(&mut self, tol: f64, t: f64) -> usize {
         let mut removed = 0;
         let (mut y, mut yv, mut ya) = (Vec::new(), Vec::new(), Vec::new());
         for (bi, b) in self.blocks.iter_mut().enumerate() {
+            b.left.age(t);
             let nb = b.red.bnd.len();
             let old_off = b.off;
             let at = |i: usize| [self.y[b.off + i], self.yv[b.off + i], self.ya[b.off + i]];
             let cand = (nb..b.keep.len()).map(|i| (i, b.red.reach(b.keep[i], at(i), &b.views))).collect();
-            let mut out = leave_out(cand, &b.views, &mut b.left, tol);
+            let out = leave_out(cand, &b.views, b.left.total(), tol);
+            for (_, r) in &out {
+                b.left.add(r);
+            }
+            let mut out: Vec<usize> = out.into_iter().map(|(i, _)| i).collect();
             out.sort_unstable();
             let kept: Vec<usize> = (0..b.keep.len()).filter(|i| out.binary_search(i).is_err()).collect();
             for &i in &kept {

@@ -58,12 +58,12 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
     let mut tail = Tail::default();
     for (s, e, bnd) in [(0usize, 10usize, vec![9usize]), (10, 20, vec![0, 9])] {
         let (kb, mb, cb) = (restrict(&k, s, e), restrict(&m, s, e), restrict(&c, s, e));
-        let red = Rc::new(Reduced::new(&mb, &kb, &cb, &LowRank::default(), &bnd).unwrap());
+        let red = Rc::new(Reduced::new(&mb, &kb, &cb, &LowRank::default(), &bnd, true).unwrap());
         let views: Vec<ProbeView> = (0..e - s)
             .map(|i| ProbeView { terms: vec![(i, 1.0)], moving: true, scale: [1e-300; 3], headroom: [0.0; 2] })
             .collect();
         let state = [&ug[s..e], &vg[s..e], &ag[s..e]];
-        let (modes, _) = tail.join(s, s, red, state, ((s..e).collect(), views), 0.0);
+        let (modes, _) = tail.join(s, s, red, state, ((s..e).collect(), views), 0.0, 0.0);
         assert_eq!(modes, e - s - bnd.len(), "every fixed-interface mode kept");
     }
     let update = tail.rebuild([&k, &m, &c], &nm, lo, hi, [&ug, &vg, &ag]).unwrap();
