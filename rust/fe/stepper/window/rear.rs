@@ -70,7 +70,7 @@ impl WindowRun<'_> {
                 .collect()
             })
             .unwrap_or_default();
-        let (modes, lost) = self.tail.join(b, s, red, state, (dofs.clone(), views), JOIN_SHARE * TAIL_MODE_TOL, t);
+        let (modes, lost) = self.tail.join((b, s), red, state, (dofs.clone(), views), JOIN_SHARE * TAIL_MODE_TOL, t);
         self.info.max_modes_kept = self.info.max_modes_kept.max(modes);
         if deck.is_some() {
             // The displacement and rate lost at the probes; the acceleration once made consistent

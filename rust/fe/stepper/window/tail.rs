@@ -97,8 +97,7 @@ impl Tail {
     /// (T P x − x of u, v, a), for the caller to set against the probes' scales.
     pub(super) fn join(
         &mut self,
-        block: usize,
-        start: usize,
+        (block, start): (usize, usize),
         red: Rc<Reduced>,
         state: [&[f64]; 3],
         (probe_dofs, views): (Vec<usize>, Vec<ProbeView>),

@@ -63,7 +63,7 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
             .map(|i| ProbeView { terms: vec![(i, 1.0)], moving: true, scale: [1e-300; 3], headroom: [0.0; 2] })
             .collect();
         let state = [&ug[s..e], &vg[s..e], &ag[s..e]];
-        let (modes, _) = tail.join(s, s, red, state, ((s..e).collect(), views), 0.0, 0.0);
+        let (modes, _) = tail.join((s, s), red, state, ((s..e).collect(), views), 0.0, 0.0);
         assert_eq!(modes, e - s - bnd.len(), "every fixed-interface mode kept");
     }
     let update = tail.rebuild([&k, &m, &c], &nm, lo, hi, [&ug, &vg, &ag]).unwrap();
