@@ -9,14 +9,17 @@ use nalgebra::DMatrix;
 use crate::error::{Result, TtbiError};
 use crate::fe::assembly::Csc;
 use crate::fe::low_rank::LowRank;
+use crate::fe::newmark::Newmark;
 
 /// A tail block leaves out the fixed-interface modes of least reach at its deck's probes while
-/// their reach summed, each aged as it decays (`LeftOut`: at joining and at every later
-/// pruning, `Tail::prune`), stays within this fraction of every probe's peak. Measured against
-/// the full model, worst history over its peak: 16 × 30 m (dt 2 ms) 2.5e-5 at 1e-4 (the tail
-/// at most 1 198 coordinates), 4.1e-6 at 3e-5 (1 827), 4.6e-4 at 1e-3; never aged (before),
-/// 1e-3 gave 1.7e-5 on 16 × 30 m. Keeping the modes up to a frequency instead
-/// (60 or 150 Hz) → 1.6e-4 either way: what matters is above 150 Hz.
+/// their reach summed, each aged as it decays (`LeftOut`, `Reduced::rate`: at joining and at
+/// every later pruning, `Tail::prune`), stays within this fraction of every probe's peak.
+/// Measured against the full model, worst history over its peak (dt 2 ms): 16 × 30 m 1.3e-5
+/// (the tail at most 1 484 coordinates), 6 + a 3-span unit + 15 × 30 m 2.5e-5; with the budget
+/// never aged and 1e-3 (before), 1.7e-5 and 5.5e-5. Aged at the modes' physical rates alone,
+/// 4.6e-4 at 1e-3 (the rail's modes far above the step's resolution ring on). Keeping the
+/// modes up to a frequency instead (60 or 150 Hz) → 1.6e-4 either way: what matters is above
+/// 150 Hz.
 pub(super) const TAIL_MODE_TOL: f64 = 1e-4;
 /// ... but at a probe whose present motion (its modes' reach summed) could still reach its
 /// peaks (beyond the smaller of its largest value and minus its least so far, widened by this
@@ -51,11 +54,15 @@ pub(super) struct Reduced {
     pub(super) k: DMatrix<f64>,
     /// ω (rad/s) of every fixed-interface mode, ascending (coordinate nb + j).
     omega: Vec<f64>,
-    /// The least rate (1/s) at which the amplitude of the interior's free vibration decays: half
-    /// the least eigenvalue of the modes' reduced damping Φᵀ C Φ (mass-normalised: the energy
-    /// E of the modes, with the boundary held, falls as dE/dt = −η̇ᵀ Φᵀ C Φ η̇ ≤ −λ_min |η̇|², on
-    /// average twice λ_min/2 E), at least 0.
-    pub(super) decay: f64,
+    /// The rate (1/s) at which the amplitude of each mode (coordinate nb + j) is taken to decay
+    /// in the time stepping: the least physical rate of all the block's modes (a block next to
+    /// the window is still driven through the rail: its modes' own rates let what was left out
+    /// age too fast, measured 4.6e-5 in the accelerations of 16 × 30 m against 2.5e-5), but at
+    /// most half the decay of the mode's own Newmark recurrence (`newmark_decay`, with its
+    /// modal damping (Φᵀ C Φ)_jj): with average acceleration a mode far above the step's
+    /// resolution (ω dt ≫ 1) barely decays at all, and the rail's modes up to 150 kHz ring at
+    /// 1e-5 of a deck's peak acceleration each, in the full model as in the tail.
+    rates: Vec<f64>,
 }
 
 /// A probe of a block's deck for the choice of modes: (block row, coefficient) terms, whether
@@ -128,7 +135,14 @@ impl Reduced {
     /// without a deck has no probe, so every mode has no reach and is left out when it joins:
     /// on 64 × 30 m the dense eigenproblem of the approach track's 1 140 DOFs was ≈ 10 % of the
     /// passage, for modes all left out).
-    pub(super) fn new(m: &Csc, k: &Csc, c: &Csc, lr: &LowRank, bnd: &[usize], with_modes: bool) -> Result<Reduced> {
+    pub(super) fn new(
+        m: &Csc,
+        k: &Csc,
+        c: &Csc,
+        lr: &LowRank,
+        bnd: &[usize],
+        (with_modes, nm): (bool, &Newmark),
+    ) -> Result<Reduced> {
         let n = m.n;
         let inner: Vec<usize> = (0..n).filter(|i| bnd.binary_search(i).is_err()).collect();
         let nb = bnd.len();
@@ -210,18 +224,29 @@ impl Reduced {
                 }
             }
         }
-        let decay = if r == 0 {
+        // The least physical rate of the modes' free vibration (the boundary held): half the least
+        // eigenvalue of their damping Φᵀ C Φ (mass-normalised: their energy E falls as dE/dt =
+        // −η̇ᵀ Φᵀ C Φ η̇ ≤ −λ_min |η̇|², on average −λ_min E).
+        let least = if r == 0 {
             0.0
         } else {
             let c_modes = c.view((nb, nb), (r, r)).into_owned();
-            let least = c_modes.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
-            if least.is_finite() {
-                (0.5 * least).max(0.0)
+            let l = c_modes.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min);
+            if l.is_finite() {
+                (0.5 * l).max(0.0)
             } else {
                 0.0
             }
         };
-        Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega, decay })
+        let rates = (0..r)
+            .map(|j| least.min(0.5 * newmark_decay(nm, omega[j], 0.5 * c[(nb + j, nb + j)] / m[(nb + j, nb + j)])))
+            .collect();
+        Ok(Reduced { bnd: bnd.to_vec(), t, p, m, c, k, omega, rates })
+    }
+
+    /// The rate (1/s) at which mode c's (coordinate nb + j) amplitude is taken to decay.
+    pub(super) fn rate(&self, c: usize) -> f64 {
+        self.rates[c - self.bnd.len()]
     }
 
     pub(super) fn size(&self) -> usize {
@@ -292,40 +317,76 @@ pub(super) fn leave_out(
     out
 }
 
-/// What a tail block has left out at each probe of its deck (reach over the probe's peak),
-/// aged as its motion decays: the motion of the modes left out, had they been kept, would have
-/// decayed with the block's free vibration, at least as exp(−decay · Δt) (`Reduced::decay`).
-/// Held at its value when left out instead (as before), the budget filled within a few
-/// prunings and every block kept its modes to the far end (measured on 64 × 30 m, dt 1 ms: 60
-/// to 76 coordinates in each of 46 tail blocks, the tail 3 262 coordinates; aged, 4 or 5 in a
-/// block some 10 decks behind the train).
+/// How fast (1/s) the amplitude of a mode of natural circular frequency ω (rad/s) and modal
+/// damping σ = ζω (1/s) decays under the Newmark step `nm` in free vibration: −ln ρ / dt, ρ the
+/// spectral radius of the step's map of (u, v) with the acceleration in equilibrium, a = −ω² u
+/// − 2σ v (as the step leaves it); at least 0.
+pub(super) fn newmark_decay(nm: &Newmark, omega: f64, sigma: f64) -> f64 {
+    let khat = omega * omega + nm.a0 + 2.0 * sigma * nm.a1;
+    let step = |u: f64, v: f64| {
+        let a = -omega * omega * u - 2.0 * sigma * v;
+        let u1 = (nm.a0 * u + nm.a2 * v + nm.a3 * a + 2.0 * sigma * (nm.a1 * u + nm.a4 * v + nm.a5 * a)) / khat;
+        let a1 = nm.a0 * (u1 - u) - nm.a2 * v - nm.a3 * a;
+        (u1, v + nm.dt * ((1.0 - nm.gamma) * a + nm.gamma * a1))
+    };
+    let ((p, r), (q, s)) = (step(1.0, 0.0), step(0.0, 1.0));
+    let (tr, det) = (p + s, p * s - q * r);
+    let disc = 0.25 * tr * tr - det;
+    let rho = if disc < 0.0 { det.sqrt() } else { 0.5 * tr.abs() + disc.sqrt() };
+    if rho > 0.0 && rho.is_finite() {
+        (-rho.ln() / nm.dt).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// What a tail block has left out at each probe of its deck (reach over the probe's peak), aged
+/// as it decays: the motion of a mode left out, had it been kept, would have decayed as
+/// exp(−rate · Δt) (`Reduced::rate`). Held at its value when left out instead (as before), the
+/// budget filled within a few prunings and every block kept the modes it had then to the far
+/// end. Kept by rate in octaves, each aged at its octave's lower rate.
 pub(super) struct LeftOut {
-    reach: Vec<f64>,
-    /// The decay rate (1/s) and the time (s) it was last aged.
-    rate: f64,
+    /// (octave k: rates 2^k ≤ rate < 2^(k+1) per s, or i32::MIN for rates below 2^-30; reach
+    /// per probe).
+    octaves: Vec<(i32, Vec<f64>)>,
+    np: usize,
+    /// The time (s) it was last aged.
     t: f64,
 }
 
 impl LeftOut {
-    /// Nothing left out yet at `np` probes, at time t, aged at `rate`.
-    pub(super) fn new(np: usize, rate: f64, t: f64) -> LeftOut {
-        LeftOut { reach: vec![0.0; np], rate, t }
+    /// Nothing left out yet at `np` probes, at time t (s).
+    pub(super) fn new(np: usize, t: f64) -> LeftOut {
+        LeftOut { octaves: Vec::new(), np, t }
     }
 
     /// What is left out at every probe now.
-    pub(super) fn total(&self) -> &[f64] {
-        &self.reach
+    pub(super) fn total(&self) -> Vec<f64> {
+        let mut s = vec![0.0; self.np];
+        for (_, r) in &self.octaves {
+            s.iter_mut().zip(r).for_each(|(a, b)| *a += b);
+        }
+        s
     }
 
-    /// Age to time t (s).
+    /// Age to time t (s): each octave k by exp(−2^k Δt).
     pub(super) fn age(&mut self, t: f64) {
-        let f = (-self.rate * (t - self.t).max(0.0)).exp();
-        self.reach.iter_mut().for_each(|x| *x *= f);
+        let dt = (t - self.t).max(0.0);
+        for (k, r) in self.octaves.iter_mut() {
+            if *k != i32::MIN {
+                let f = (-(2f64.powi(*k)) * dt).exp();
+                r.iter_mut().for_each(|x| *x *= f);
+            }
+        }
         self.t = t;
     }
 
-    /// A mode left out with `reach` at every probe.
-    pub(super) fn add(&mut self, reach: &[f64]) {
-        self.reach.iter_mut().zip(reach).for_each(|(a, b)| *a += b);
+    /// A mode of decay rate `rate` (1/s) left out with `reach` at every probe.
+    pub(super) fn add(&mut self, rate: f64, reach: &[f64]) {
+        let k = if rate >= 2f64.powi(-30) && rate.is_finite() { rate.log2().floor() as i32 } else { i32::MIN };
+        match self.octaves.iter_mut().find(|o| o.0 == k) {
+            Some(o) => o.1.iter_mut().zip(reach).for_each(|(a, b)| *a += b),
+            None => self.octaves.push((k, reach.to_vec())),
+        }
     }
 }

@@ -1,14 +1,13 @@
 //! A tail block's basis (basis.rs) against answers typed here: without modes it is the static
 //! condensation of the block onto its boundary (Guyan: T = [I; −K_II⁻¹ K_IB], K̃ = K_BB −
-//! K_BI K_II⁻¹ K_IB), and its `decay` bounds the free vibration of its modes (the boundary
-//! held): their energy falls at least as exp(−2 decay t), up to the ripple of a period, from
-//! the matrix exponential of the reduced first-order system. The chain is non-proportionally
-//! damped (dampers of two sizes alternating, consistent-mass terms).
+//! K_BI K_II⁻¹ K_IB); a mode's decay is that of the average-acceleration recurrence (its
+//! eigenvalues' modulus in closed form); what is left out ages by its octaves.
 use nalgebra::DMatrix;
 
-use super::basis::{LeftOut, Reduced};
+use super::basis::{newmark_decay, LeftOut, Reduced};
 use crate::fe::assembly::Csc;
 use crate::fe::low_rank::LowRank;
+use crate::fe::newmark::Newmark;
 
 fn chain(n: usize) -> (Csc, Csc, Csc) {
     let (mut tm, mut tk, mut tc) = (Vec::new(), Vec::new(), Vec::new());
@@ -38,9 +37,8 @@ fn a_basis_without_modes_is_the_static_condensation_onto_the_boundary() {
     let n = 12;
     let (m, k, c) = chain(n);
     let bnd = vec![0usize, n - 1];
-    let red = Reduced::new(&m, &k, &c, &LowRank::default(), &bnd, false).unwrap();
+    let red = Reduced::new(&m, &k, &c, &LowRank::default(), &bnd, (false, &Newmark::new(1e-3, 0.25, 0.5))).unwrap();
     assert_eq!(red.size(), bnd.len(), "the boundary alone");
-    assert_eq!(red.decay, 0.0, "no mode: nothing decays");
     let kd = dense(&k);
     let inner: Vec<usize> = (1..n - 1).collect();
     let k_ii = DMatrix::from_fn(inner.len(), inner.len(), |i, j| kd[(inner[i], inner[j])]);
@@ -57,49 +55,41 @@ fn a_basis_without_modes_is_the_static_condensation_onto_the_boundary() {
 }
 
 #[test]
-fn the_decay_rate_bounds_the_free_vibration_of_the_modes() {
-    let n = 16;
-    let (m, k, c) = chain(n);
-    let bnd = vec![0usize, n - 1];
-    let red = Reduced::new(&m, &k, &c, &LowRank::default(), &bnd, true).unwrap();
-    let (nb, r) = (bnd.len(), red.size() - bnd.len());
-    assert!(red.decay > 0.0);
-    // The modes' first-order system (M̃ = I among them): ẋ = A x, x = [η; η̇].
-    let kk = red.k.view((nb, nb), (r, r)).into_owned();
-    let cc = red.c.view((nb, nb), (r, r)).into_owned();
-    let mut a = DMatrix::zeros(2 * r, 2 * r);
-    a.view_mut((0, r), (r, r)).fill_with_identity();
-    a.view_mut((r, 0), (r, r)).copy_from(&(-&kk));
-    a.view_mut((r, r), (r, r)).copy_from(&(-&cc));
-    let energy = |x: &nalgebra::DVector<f64>| {
-        let (q, qd) = (x.rows(0, r).into_owned(), x.rows(r, r).into_owned());
-        0.5 * (qd.dot(&qd) + q.dot(&(&kk * &q)))
-    };
-    // The mode that decays slowest, and all modes at once, each from rest displaced.
-    let least = (0..r).min_by(|&i, &j| cc[(i, i)].total_cmp(&cc[(j, j)])).unwrap();
-    for start in [Some(least), None] {
-        let mut x0 = nalgebra::DVector::zeros(2 * r);
-        for i in 0..r {
-            if start.is_none_or(|s| s == i) {
-                x0[i] = 1.0 / kk[(i, i)].sqrt();
-            }
+fn a_modes_decay_is_that_of_its_average_acceleration_recurrence() {
+    // Average acceleration on a mode (ω, σ = ζω): the step's eigenvalues λ solve
+    // (1 + σh + ω²h²/4) λ² − 2 (1 − ω²h²/4) λ + (1 − σh + ω²h²/4) = 0; a complex pair has
+    // |λ|² = (1 − σh + ω²h²/4) / (1 + σh + ω²h²/4).
+    let h = 1e-3;
+    let nm = Newmark::new(h, 0.25, 0.5);
+    for wh in [0.01, 0.1, 1.0, 10.0, 100.0, 1000.0] {
+        let (w, sigma) = (wh / h, 0.02 * wh / h);
+        let x = w * w * h * h / 4.0;
+        let mod2 = (1.0 - sigma * h + x) / (1.0 + sigma * h + x);
+        let exact = -0.5 * mod2.ln() / h;
+        let got = newmark_decay(&nm, w, sigma);
+        // ρ² is the 2 × 2 map's determinant, to rounding; −ln ρ / dt divides that by 1 − ρ
+        // (2e-5 at ω h = 0.01, 8e-5 at 1000): 1e-9 of the rate.
+        assert!((got - exact).abs() <= 1e-9 * exact, "ω h = {wh}: {got} against {exact}");
+        if wh <= 0.01 {
+            assert!((got - sigma).abs() <= 1e-4 * sigma, "a resolved mode decays at its own σ");
         }
-        let e0 = energy(&x0);
-        let mut worst = 0.0f64;
-        for step in 1..=40 {
-            let t = step as f64 * 0.25 / red.decay;
-            let x = (&a * t).exp() * &x0;
-            let ratio = energy(&x) / (e0 * (-2.0 * red.decay * t).exp());
-            worst = worst.max(ratio);
+        if wh >= 100.0 {
+            assert!(
+                got < 1e-3 * sigma,
+                "a mode far above the step's resolution barely decays: {got} against σ = {sigma}"
+            );
         }
-        // Energy falls as exp(−2 λ_min/2 · 2 t) on average; within a period it ripples (the
-        // kinetic share goes from 0 to 1): a factor 2 at most over a pure mode.
-        assert!(worst <= 2.0, "{start:?}: E(t) over E(0) exp(-2 decay t) reached {worst}");
-        assert!(worst > 0.0);
     }
-    // What is left out ages at that rate.
-    let mut left = LeftOut::new(2, red.decay, 1.0);
-    left.add(&[1e-4, 3e-5]);
-    left.age(1.0 + 2.0f64.ln() / red.decay);
-    assert!((left.total()[0] - 5e-5).abs() <= 1e-15 && (left.total()[1] - 1.5e-5).abs() <= 1e-15);
+    // Undamped: no decay.
+    assert!(newmark_decay(&nm, 100.0, 0.0) <= 1e-9);
+}
+
+#[test]
+fn what_is_left_out_ages_octave_by_octave() {
+    let mut left = LeftOut::new(2, 1.0);
+    left.add(1.5, &[1e-4, 3e-5]); // octave 0: aged at 1 /s
+    left.add(0.0, &[1e-5, 0.0]); // never aged
+    left.age(1.0 + 2.0f64.ln());
+    let t = left.total();
+    assert!((t[0] - (5e-5 + 1e-5)).abs() <= 1e-15 && (t[1] - 1.5e-5).abs() <= 1e-15, "{t:?}");
 }

@@ -47,7 +47,9 @@ impl WindowRun<'_> {
         let (k, m, c, lr, sig) = restricted(self.model, s, e)?;
         let deck = self.blocks.deck[b];
         let sig = sig.with(&bnd).with(&[usize::from(deck.is_some())]);
-        let idx = self.bases.index_or(sig, || Reduced::new(&m, &k, &c, &lr, &bnd, deck.is_some()).map(Rc::new))?;
+        let idx = self
+            .bases
+            .index_or(sig, || Reduced::new(&m, &k, &c, &lr, &bnd, (deck.is_some(), &self.nm)).map(Rc::new))?;
         let red = Rc::clone(self.bases.get(idx));
         self.bases.keep_recent(BASES_KEPT, usize::MAX);
         let mut dofs: Vec<usize> = deck

@@ -107,10 +107,10 @@ impl Tail {
         let nb = red.bnd.len();
         let full: Vec<DVector<f64>> = state.iter().map(|x| &red.p * DVector::from_column_slice(x)).collect();
         let cand = (nb..red.size()).map(|c| (c, red.reach(c, [full[0][c], full[1][c], full[2][c]], &views))).collect();
-        let mut left = LeftOut::new(views.len(), red.decay, t);
-        let out = leave_out(cand, &views, left.total(), tol);
-        for (_, r) in &out {
-            left.add(r);
+        let mut left = LeftOut::new(views.len(), t);
+        let out = leave_out(cand, &views, &left.total(), tol);
+        for (c, r) in &out {
+            left.add(red.rate(*c), r);
         }
         let mut out: Vec<usize> = out.into_iter().map(|(c, _)| c).collect();
         out.sort_unstable();
@@ -147,9 +147,9 @@ impl Tail {
             let old_off = b.off;
             let at = |i: usize| [self.y[b.off + i], self.yv[b.off + i], self.ya[b.off + i]];
             let cand = (nb..b.keep.len()).map(|i| (i, b.red.reach(b.keep[i], at(i), &b.views))).collect();
-            let out = leave_out(cand, &b.views, b.left.total(), tol);
-            for (_, r) in &out {
-                b.left.add(r);
+            let out = leave_out(cand, &b.views, &b.left.total(), tol);
+            for (i, r) in &out {
+                b.left.add(b.red.rate(b.keep[*i]), r);
             }
             let mut out: Vec<usize> = out.into_iter().map(|(i, _)| i).collect();
             out.sort_unstable();

@@ -58,7 +58,7 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
     let mut tail = Tail::default();
     for (s, e, bnd) in [(0usize, 10usize, vec![9usize]), (10, 20, vec![0, 9])] {
         let (kb, mb, cb) = (restrict(&k, s, e), restrict(&m, s, e), restrict(&c, s, e));
-        let red = Rc::new(Reduced::new(&mb, &kb, &cb, &LowRank::default(), &bnd, true).unwrap());
+        let red = Rc::new(Reduced::new(&mb, &kb, &cb, &LowRank::default(), &bnd, (true, &nm)).unwrap());
         let views: Vec<ProbeView> = (0..e - s)
             .map(|i| ProbeView { terms: vec![(i, 1.0)], moving: true, scale: [1e-300; 3], headroom: [0.0; 2] })
             .collect();
