@@ -160,9 +160,11 @@ impl Reduced {
         let psi =
             -k_ii.clone().cholesky().ok_or_else(|| bad("interior stiffness is not positive definite"))?.solve(&k_ib);
         drop(k_ib);
-        let (m_ii, _) = split(m, &at, ni, nb);
-        let l = m_ii.cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
-        let (omega, y) = if with_modes {
+        // Φ (mass-normalised modes of M_II, K_II, by ascending ω) and P's rows Φᵀ M_II; none for a
+        // block without modes (not even M_II's factor).
+        let (omega, phi, pm) = if with_modes {
+            let (m_ii, _) = split(m, &at, ni, nb);
+            let l = m_ii.cholesky().ok_or_else(|| bad("interior mass is not positive definite"))?.l();
             let x = l.solve_lower_triangular(&k_ii).ok_or_else(|| bad("mass factor is singular"))?;
             drop(k_ii);
             let mut a = l.solve_lower_triangular(&x.transpose()).ok_or_else(|| bad("mass factor is singular"))?;
@@ -172,11 +174,16 @@ impl Reduced {
             let mut kept: Vec<usize> = (0..ni).collect();
             kept.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
             let omega: Vec<f64> = kept.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
-            (omega, DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]))
+            let y = DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
+            drop(eig);
+            let phi = l.transpose().solve_upper_triangular(&y).ok_or_else(|| bad("mass factor is singular"))?;
+            // P: Φᵀ M_II = (L Y)ᵀ (Φ = L⁻ᵀ Y, Y orthonormal).
+            let pm = (&l * &y).transpose();
+            (omega, phi, pm)
         } else {
-            (Vec::new(), DMatrix::zeros(ni, 0))
+            drop(k_ii);
+            (Vec::new(), DMatrix::zeros(ni, 0), DMatrix::zeros(0, ni))
         };
-        let phi = l.transpose().solve_upper_triangular(&y).ok_or_else(|| bad("mass factor is singular"))?;
         let r = omega.len();
         let mut t = DMatrix::zeros(n, nb + r);
         for (i, &b) in bnd.iter().enumerate() {
@@ -191,9 +198,6 @@ impl Reduced {
             }
         }
         drop(phi);
-        // P: Φᵀ M_II = (L Y)ᵀ (Φ = L⁻ᵀ Y, Y orthonormal).
-        let pm = (&l * &y).transpose();
-        drop((l, y));
         let pmpsi = &pm * &psi;
         let mut p = DMatrix::zeros(nb + r, n);
         for (i, &b) in bnd.iter().enumerate() {
