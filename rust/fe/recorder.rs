@@ -48,6 +48,18 @@ pub struct Records {
     /// Optional full infrastructure field (n_rec × n_dof): displacement and velocity.
     pub full_u: Vec<f64>,
     pub full_v: Vec<f64>,
+    /// The sections and deck ends whose DOFs are all exactly zero until said otherwise
+    /// (`set_still`: the moving window's decks ahead of it or dropped behind it), with the values
+    /// their functionals give then (disp, moment, shear, rotation; disp, rotation): recorded
+    /// without reading the state, the same bits. Empty: none.
+    still_sections: Vec<Option<[f64; 4]>>,
+    still_ends: Vec<Option<[f64; 2]>>,
+}
+
+/// A functional's value on a state that is exactly +0 at every DOF it reads: the same products
+/// and sum as `apply` there.
+fn at_rest(fun: &Functional) -> f64 {
+    fun.iter().map(|&(_, c)| c * 0.0).sum()
 }
 
 /// One recorded history moved out of a recorder: its name in the run's output, its values per
@@ -115,7 +127,16 @@ impl Records {
         self.rail_displacement.extend_from_slice(rail);
         self.irregularity.extend_from_slice(irr);
         self.wheel_x.extend_from_slice(wx);
-        for s in sections {
+        for (i, s) in sections.iter().enumerate() {
+            if let Some(&Some([d, m, q, r])) = self.still_sections.get(i) {
+                self.section_disp.push(d);
+                self.section_vel.push(d);
+                self.section_acc.push(d);
+                self.section_moment.push(m);
+                self.section_shear.push(q);
+                self.section_rotation.push(r);
+                continue;
+            }
             self.section_disp.push(st.apply(&s.disp, st.u));
             self.section_vel.push(st.apply(&s.disp, st.v));
             self.section_acc.push(st.apply(&s.disp, st.a));
@@ -123,7 +144,12 @@ impl Records {
             self.section_shear.push(st.apply(&s.shear, st.u));
             self.section_rotation.push(st.apply(&s.rotation, st.u));
         }
-        for s in ends {
+        for (i, s) in ends.iter().enumerate() {
+            if let Some(&Some([d, r])) = self.still_ends.get(i) {
+                self.end_disp.push(d);
+                self.end_rotation.push(r);
+                continue;
+            }
             self.end_disp.push(st.apply(&s.disp, st.u));
             self.end_rotation.push(st.apply(&s.rotation, st.u));
         }
@@ -135,6 +161,21 @@ impl Records {
             self.full_v.extend(st.v.iter().skip(st.m).step_by(st.k));
         }
     }
+    /// Which sections and deck ends of `probes` read DOFs that are all exactly +0 (u, v and a)
+    /// until the next call: they are recorded as such without reading the state (on a long line
+    /// in the moving window most decks are ahead of it or dropped behind it: reading their
+    /// functionals was 5 % of a 256-span passage).
+    pub fn set_still(&mut self, probes: &Probes, section: impl Fn(usize) -> bool, end: impl Fn(usize) -> bool) {
+        self.still_sections = (probes.sections.iter().enumerate())
+            .map(|(i, s)| {
+                section(i).then(|| [at_rest(&s.disp), at_rest(&s.moment), at_rest(&s.shear), at_rest(&s.rotation)])
+            })
+            .collect();
+        self.still_ends = (probes.ends.iter().enumerate())
+            .map(|(i, s)| end(i).then(|| [at_rest(&s.disp), at_rest(&s.rotation)]))
+            .collect();
+    }
+
     /// Reserve every buffer for `n_rec` records (so recording never reallocates); an
     /// allocation failure or a size overflow is an error naming the size asked for.
     pub fn reserve(
@@ -239,6 +280,8 @@ impl Records {
             to.extend_from_slice(from);
         }
         fresh.n_rec = self.n_rec;
+        fresh.still_sections = std::mem::take(&mut self.still_sections);
+        fresh.still_ends = std::mem::take(&mut self.still_ends);
         *self = fresh;
         Ok(())
     }
@@ -285,6 +328,35 @@ impl<'a> Stream<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_still_section_is_recorded_as_its_functionals_read_at_rest() {
+        // Two sections, the second still: its record must be the bits `apply` gives on a state
+        // that is +0 where it reads (negative coefficients give −0 products; their sum is what
+        // the sum of the products gives), the first read from the state as always.
+        let f = |c: &[(usize, f64)]| c.to_vec();
+        let sec = |o: usize| Section {
+            x: 0.0,
+            disp: f(&[(o, -1.0)]),
+            rotation: f(&[(o, 0.5), (o + 1, -0.5)]),
+            moment: f(&[(o, -2.0), (o + 1, -3.0)]),
+            shear: f(&[(o + 1, 4.0)]),
+        };
+        let end = Section { x: 0.0, disp: f(&[(2, -1.0)]), rotation: f(&[(3, -1.0)]), moment: f(&[]), shear: f(&[]) };
+        let probes = Probes { sections: vec![sec(0), sec(2)], ends: vec![end] };
+        let u = [1e-3, 2e-3, 0.0, 0.0];
+        let st = StateView { u: &u, v: &u, a: &u, k: 1, m: 0 };
+        let wheels = || WheelSample { force: &[], rail: &[], irregularity: &[], x: &[] };
+        let (mut held, mut still) = (Records::default(), Records::default());
+        still.set_still(&probes, |i| i == 1, |_| true);
+        for r in [&mut held, &mut still] {
+            r.record(0.0, &probes, st, wheels(), [&[], &[], &[]], false);
+        }
+        for (a, b) in held.histories_mut().into_iter().zip(still.histories_mut()) {
+            let bits = |v: &Vec<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+            assert_eq!(bits(a.2), bits(b.2), "{}", a.0);
+        }
+    }
 
     #[test]
     fn record_buffers_too_large_are_an_error_not_an_abort() {

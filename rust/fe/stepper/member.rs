@@ -514,6 +514,7 @@ impl<'a> Member<'a> {
     /// moving window's decks ahead of it and dropped behind it): their peaks take no step once
     /// at rest (peaks.rs, `Peaks::set_still`).
     pub(super) fn set_still(&mut self, section: impl Fn(usize) -> bool, end: impl Fn(usize) -> bool) {
+        self.rec.set_still(&self.probes, &section, &end);
         self.peaks.set_still(section, end);
     }
 

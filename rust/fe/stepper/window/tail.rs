@@ -93,8 +93,9 @@ impl Tail {
     /// Block `block` (global DOFs start..start + n, state u, v, a on them) joins the tail at its
     /// front with the modes the probes of its deck (`views`) need: every mode but those of least
     /// reach whose reach summed stays within `tol` at every probe; `probe_dofs` its deck's probe
-    /// DOFs (global). Returns the modes kept and the projection's change at the probe DOFs
-    /// (T P x − x of u, v, a), for the caller to set against the probes' scales.
+    /// DOFs (global); t (s) the time it joins (what it leaves out ages from then). Returns the
+    /// modes kept and the projection's change at the probe DOFs (T P x − x of u, v, a), for the
+    /// caller to set against the probes' scales.
     pub(super) fn join(
         &mut self,
         (block, start): (usize, usize),
