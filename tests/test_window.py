@@ -72,9 +72,9 @@ def test_sixteen_spans_in_the_window_agree_with_the_full_model():
     """16 × 30 m, the seed train: the default window against the full model. Decks enter it from
     rest 60 to 90 m ahead of the front axle and leave it 30 m behind the rear axle into the
     coupled reduced tail (every deck but the last one the train reaches: 15); every summary peak
-    within 1e-6 relative, every history within 1e-4 of its peak (measured: histories 1.7e-5 (a
-    deck acceleration, what the tail's modes left out), the summary's peaks 5e-8), and the
-    estimate within a factor 2 of the measured history error (1.5e-5)."""
+    within 1e-6 relative, every history within 1e-4 of its peak (measured: histories 1.3e-5 (a
+    deck acceleration, what the tail's modes left out), the summary's peaks 4.8e-8), and the
+    estimate within a factor 2 of the measured history error (1.2e-5)."""
     auto, off = ttbi.simulate(_case([30.0] * 16)), ttbi.simulate(_case([30.0] * 16, "off"))
     w = auto.attrs["window"]
     assert w["used"] is True and w["mode"] == "auto" and w["ahead_m"] >= 59.9 and w["behind_m"] >= 30.0
@@ -110,7 +110,7 @@ def _mixed_spec():
 def test_a_continuous_unit_between_simple_spans_agrees_with_the_full_model():
     """A 3-span continuous unit enters the window as one block (a new factor where the window's
     contents differ: counted) and leaves it into the tail as one block: every extreme within 1e-6,
-    every history within 1e-4 of its peak (measured: 4.0e-7 and 5.5e-5)."""
+    every history within 1e-4 of its peak (measured: 1.7e-7 and 2.5e-5)."""
     spec = json.dumps(_mixed_spec())
     win = _core.run([_core.Model(spec)], window="auto")[0]
     full = _core.run([_core.Model(spec)], window="off")[0]
