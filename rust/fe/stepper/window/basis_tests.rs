@@ -1,36 +1,14 @@
 //! A tail block's basis (basis.rs) against answers typed here: without modes it is the static
 //! condensation of the block onto its boundary (Guyan: T = [I; −K_II⁻¹ K_IB], K̃ = K_BB −
 //! K_BI K_II⁻¹ K_IB); a mode's decay is that of the average-acceleration recurrence (its
-//! eigenvalues' modulus in closed form); what is left out ages by its octaves.
+//! eigenvalues' modulus in closed form); what is left out ages by its octaves. The chain of
+//! masses is tail_tests.rs's (non-proportionally damped, consistent-mass terms).
 use nalgebra::DMatrix;
 
 use super::basis::{newmark_decay, LeftOut, Reduced};
-use crate::fe::assembly::Csc;
+use super::tail_tests::{chain, dense};
 use crate::fe::low_rank::LowRank;
 use crate::fe::newmark::Newmark;
-
-fn chain(n: usize) -> (Csc, Csc, Csc) {
-    let (mut tm, mut tk, mut tc) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..n {
-        tm.push((i, i, 2.0 + 0.1 * (i % 4) as f64));
-        tk.push((i, i, 1.0e3 * (1.0 + (i % 3) as f64)));
-        tc.push((i, i, 0.3 + 2.0 * (i % 2) as f64));
-        if i + 1 < n {
-            for (t, v, off) in [(&mut tm, 0.3, 0.3), (&mut tk, 6.0e3, -6.0e3), (&mut tc, 0.5, -0.5)] {
-                t.extend([(i, i, v), (i + 1, i + 1, v), (i, i + 1, off), (i + 1, i, off)]);
-            }
-        }
-    }
-    (Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tk), Csc::from_triplets(n, &tc))
-}
-
-fn dense(c: &Csc) -> DMatrix<f64> {
-    let mut a = DMatrix::zeros(c.n, c.n);
-    for (i, j, v) in c.triplets() {
-        a[(i, j)] += v;
-    }
-    a
-}
 
 #[test]
 fn a_basis_without_modes_is_the_static_condensation_onto_the_boundary() {

@@ -14,7 +14,8 @@ use crate::fe::low_rank::{EffectiveFactor, LowRank};
 use crate::fe::newmark::{Newmark, NewmarkRhs, Predictors, StateMut};
 use std::rc::Rc;
 
-fn chain(n: usize) -> (Csc, Csc, Csc) {
+/// A chain of n masses (M, K, C), non-proportionally damped (also read by basis_tests.rs).
+pub(super) fn chain(n: usize) -> (Csc, Csc, Csc) {
     let (mut tm, mut tk, mut tc) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
         tm.push((i, i, 2.0 + 0.1 * (i % 4) as f64));
@@ -30,7 +31,7 @@ fn chain(n: usize) -> (Csc, Csc, Csc) {
     (Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tk), Csc::from_triplets(n, &tc))
 }
 
-fn dense(c: &Csc) -> DMatrix<f64> {
+pub(super) fn dense(c: &Csc) -> DMatrix<f64> {
     let mut a = DMatrix::zeros(c.n, c.n);
     for (i, j, v) in c.triplets() {
         a[(i, j)] += v;
