@@ -57,7 +57,7 @@ pub(super) struct Reduced {
     /// The rate (1/s) at which the amplitude of each mode (coordinate nb + j) is taken to decay
     /// in the time stepping: the least physical rate of all the block's modes (a block next to
     /// the window is still driven through the rail: its modes' own rates let what was left out
-    /// age too fast, measured 4.6e-5 in the accelerations of 16 × 30 m against 2.5e-5), but at
+    /// age too fast, measured 4.6e-5 in the accelerations of 16 × 30 m against 1.3e-5), but at
     /// most half the decay of the mode's own Newmark recurrence (`newmark_decay`, with its
     /// modal damping (Φᵀ C Φ)_jj): with average acceleration a mode far above the step's
     /// resolution (ω dt ≫ 1) barely decays at all, and the rail's modes up to 150 kHz ring at
