@@ -40,6 +40,9 @@ pub(super) const JOIN_SHARE: f64 = 0.1;
 /// The modes' block of a basis's reduced mass, Φᵀ M_II Φ, is set to I exactly when no entry
 /// is further from it than this (rounding: the eigenvectors' orthonormality, ~1e-13).
 const MODE_MASS_SNAP: f64 = 1e-9;
+/// ... and Φᵀ K_II Φ is set to its diagonal Ω² when no other entry exceeds this fraction of its
+/// largest (rounding: ~1e-15 of it; Φ is K_II-orthogonal).
+const MODE_STIFFNESS_SNAP: f64 = 1e-9;
 
 /// A block's Craig–Bampton basis and its reduced matrices.
 pub(super) struct Reduced {
@@ -214,10 +217,11 @@ impl Reduced {
         drop(pm);
         let mut m = reduce(m, &t, None);
         let c = reduce(c, &t, Some(lr));
-        let k = reduce(k, &t, None);
+        let mut k = reduce(k, &t, None);
         // Φᵀ M_II Φ = I (Φ = L⁻ᵀ Y, Y orthonormal): the product rounds to within ~1e-13 of I;
-        // set to I exactly (when within `MODE_MASS_SNAP`), so that the tail's product by M skips
-        // the modes' block (tail/system.rs).
+        // set to I exactly (when within `MODE_MASS_SNAP`), and Φᵀ K_II Φ = Ω² to its diagonal
+        // (when its other entries are within `MODE_STIFFNESS_SNAP` of its largest), so that the
+        // tail's step never forms the modes' share of M q₁ + C q₂ (tail/system.rs).
         let dev = (nb..nb + r)
             .flat_map(|j| (nb..nb + r).map(move |i| (i, j)))
             .fold(0.0f64, |d, (i, j)| d.max((m[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs()));
@@ -225,6 +229,17 @@ impl Reduced {
             for j in nb..nb + r {
                 for i in nb..nb + r {
                     m[(i, j)] = if i == j { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        let k_max = (nb..nb + r).fold(0.0f64, |d, j| d.max(k[(j, j)].abs()));
+        let k_dev = (nb..nb + r)
+            .flat_map(|j| (nb..nb + r).filter(move |&i| i != j).map(move |i| (i, j)))
+            .fold(0.0f64, |d, (i, j)| d.max(k[(i, j)].abs()));
+        if k_dev <= MODE_STIFFNESS_SNAP * k_max {
+            for j in nb..nb + r {
+                for i in (nb..nb + r).filter(|&i| i != j) {
+                    k[(i, j)] = 0.0;
                 }
             }
         }

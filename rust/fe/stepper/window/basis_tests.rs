@@ -71,3 +71,32 @@ fn what_is_left_out_ages_octave_by_octave() {
     let t = left.total();
     assert!((t[0] - (5e-5 + 1e-5)).abs() <= 1e-15 && (t[1] - 1.5e-5).abs() <= 1e-15, "{t:?}");
 }
+
+#[test]
+fn a_bases_modes_have_the_identity_mass_and_their_squared_frequencies_as_stiffness() {
+    // The tail's step never forms the modes' share of M q₁ + C q₂ (tail/system.rs) when, among
+    // the modes, M is I and K diagonal exactly: the basis sets them so from their rounding.
+    let n = 30;
+    let (m, k, c) = chain(n);
+    let bnd = vec![0usize, 1, n - 2, n - 1];
+    let red = Reduced::new(&m, &k, &c, &LowRank::default(), &bnd, (true, &Newmark::new(1e-3, 0.25, 0.5))).unwrap();
+    let (nb, s) = (bnd.len(), red.size());
+    assert_eq!(s, n, "every mode");
+    // The interior's squared frequencies, from the eigenvalues of the non-symmetric M_II⁻¹ K_II.
+    let (md, kd) = (dense(&m), dense(&k));
+    let inner: Vec<usize> = (2..n - 2).collect();
+    let sub = |a: &DMatrix<f64>| DMatrix::from_fn(inner.len(), inner.len(), |i, j| a[(inner[i], inner[j])]);
+    let mut w2: Vec<f64> =
+        (sub(&md).try_inverse().unwrap() * sub(&kd)).complex_eigenvalues().iter().map(|z| z.re).collect();
+    w2.sort_by(f64::total_cmp);
+    for i in nb..s {
+        for j in nb..s {
+            if i != j {
+                assert_eq!((red.m[(i, j)], red.k[(i, j)]), (0.0, 0.0), "({i}, {j}) off the diagonal");
+            }
+        }
+        assert_eq!(red.m[(i, i)], 1.0);
+        let w = w2[i - nb];
+        assert!((red.k[(i, i)] - w).abs() <= 1e-9 * w2[w2.len() - 1], "ω² of mode {}: {} against {w}", i - nb, red.k[(i, i)]);
+    }
+}

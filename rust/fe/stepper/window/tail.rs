@@ -33,7 +33,7 @@ use crate::error::Result;
 use crate::fe::assembly::Csc;
 use crate::fe::low_rank::{LowRank, Term};
 use crate::fe::newmark::{update_and_predict, Newmark, Predictors, StateMut};
-use system::{BlockMats, Coupling, TailSystem};
+use system::{BlockMats, BlockStep, Coupling, TailSystem};
 
 /// One block in the tail.
 pub(super) struct Joined {
@@ -53,6 +53,8 @@ pub(super) struct Joined {
     /// The global DOFs its deck's probes read, and the rows of T on them.
     pub(super) probe_dofs: Vec<usize>,
     probe_t: DMatrix<f64>,
+    /// Its condensed step (tail/system.rs), made again when it leaves out modes.
+    step: Option<Rc<BlockStep>>,
 }
 
 /// The tail: its blocks (the far end first), state in the reduced coordinates, its factored
@@ -130,7 +132,7 @@ impl Tail {
         let modes = keep.len() - nb;
         let a_before = probe_dofs.iter().map(|&d| state[2][d - start]).collect();
         self.fresh.push(self.blocks.len());
-        let j = Joined { block, start, red, keep, off, views, left, a_before, probe_dofs, probe_t };
+        let j = Joined { block, start, red, keep, off, views, left, a_before, probe_dofs, probe_t, step: None };
         self.blocks.push(j);
         (modes, lost)
     }
@@ -169,6 +171,7 @@ impl Tail {
                     b.a_before = (&b.probe_t * ya_b).iter().copied().collect();
                 }
                 b.keep = kept.iter().map(|&i| b.keep[i]).collect();
+                b.step = None;
                 b.probe_t = DMatrix::from_fn(b.probe_dofs.len(), kept.len(), |r, j| b.probe_t[(r, kept[j])]);
                 if !self.fresh.contains(&bi) {
                     self.fresh.push(bi);
@@ -261,12 +264,19 @@ impl Tail {
         iface.sort_unstable();
         iface.dedup();
         self.consistent(&tt, lo, window);
-        let mats: Vec<BlockMats<'_>> = self
-            .blocks
-            .iter()
-            .map(|b| BlockMats { off: b.off, nb: b.red.bnd.len(), keep: &b.keep, kmc: [&b.red.k, &b.red.m, &b.red.c] })
-            .collect();
-        let mut fact = TailSystem::new(n, &mats, &tt, nm.a0, nm.a1)?;
+        let mut steps = Vec::with_capacity(self.blocks.len());
+        for b in self.blocks.iter_mut() {
+            let step = match &b.step {
+                Some(s) if s.is_for(nm.a0, nm.a1) => s.clone(),
+                _ => {
+                    let mats = BlockMats { nb: b.red.bnd.len(), keep: &b.keep, kmc: [&b.red.k, &b.red.m, &b.red.c] };
+                    Rc::new(BlockStep::new(&mats, nm.a0, nm.a1)?)
+                }
+            };
+            b.step = Some(step.clone());
+            steps.push((b.off, step));
+        }
+        let mut fact = TailSystem::new(n, steps, &tt, nm.a0, nm.a1)?;
         // Z = Â_t⁻¹ Â_tw and the Schur complement S = Â_wt Z on the window's rows coupled to the tail.
         let p = iface.len();
         let mut z = vec![0.0; n * p];
@@ -308,12 +318,12 @@ impl Tail {
     /// rows) condensed: + M_wt q₁ + C_wt q₂ of the tail − Â_wt y_t.
     pub(super) fn condense(&mut self, qw: &Predictors, rw: &mut [f64]) {
         let Some(sys) = &mut self.sys else { return };
-        sys.gather(&self.q.q1, &self.q.q2, &mut self.rhs);
+        self.rhs.iter_mut().for_each(|x| *x = 0.0);
         for &(rw_i, jt, _, m, c) in &self.wt {
             self.rhs[jt] += m * qw.q1[rw_i] + c * qw.q2[rw_i];
             rw[rw_i] += m * self.q.q1[jt] + c * self.q.q2[jt];
         }
-        sys.solve(&mut self.rhs);
+        sys.gather_solve(&self.q.q1, &self.q.q2, &mut self.rhs);
         let (a0, a1) = self.a01;
         for &(rw_i, jt, k, m, c) in &self.wt {
             rw[rw_i] -= (k + a0 * m + a1 * c) * self.rhs[jt];

@@ -108,21 +108,28 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
     );
 }
 
-/// The tail's dense block system (tail/system.rs) against the whole matrices typed densely:
-/// three blocks (their boundary first; one with M = I among its modes) coupled by entries between boundary coordinates, the
-/// right-hand side M q₁ + C q₂ and the solve with K + a0 M + a1 C (nalgebra LU).
+/// The tail's block system (tail/system.rs) against the whole matrices typed densely: three
+/// blocks (their boundary first) coupled by entries between boundary coordinates, block 1 with
+/// M = I and K diagonal among its modes (as a basis's are: basis.rs; its modes' share of the
+/// right-hand side never formed), the others dense; the step's solve Â⁻¹ (M q₁ + C q₂ + f) and
+/// the plain solve Â⁻¹ f against nalgebra's LU of Â = K + a0 M + a1 C.
 #[test]
 fn the_tail_system_is_the_whole_matrices_block_by_block() {
-    use super::tail::system::{BlockMats, Coupling, TailSystem};
+    use std::rc::Rc;
+
+    use super::tail::system::{BlockMats, BlockStep, Coupling, TailSystem};
     let sizes = [(7usize, 2usize), (9, 3), (6, 2)];
     let n: usize = sizes.iter().map(|s| s.0).sum();
     let x = |i: usize, j: usize, w: usize| (((i * 31 + j * 17 + w * 7) % 23) as f64 / 23.0 - 0.5) * 0.2;
     // Symmetric, diagonally dominant blocks: entry (i, j) of matrix w (0 K, 1 M, 2 C).
-    // Block 1's M is I among its modes (as a basis's is: basis.rs), the others' dense.
     let blk = |o: usize, i: usize, j: usize, w: usize| {
         let (a, b) = (o + i.min(j), o + i.max(j));
-        if w == 1 && o == 7 && i >= 3 && j >= 3 {
-            (i == j) as u8 as f64
+        if w < 2 && o == 7 && i >= 3 && j >= 3 {
+            if i == j {
+                [50.0 + i as f64, 1.0][w]
+            } else {
+                0.0
+            }
         } else if i == j {
             [50.0, 3.0, 1.5][w] + x(a, b, w)
         } else {
@@ -163,23 +170,34 @@ fn the_tail_system_is_the_whole_matrices_block_by_block() {
         .map(|(&(s, _), &o)| [0, 1, 2].map(|w| DMatrix::from_fn(s, s, |i, j| blk(o, i, j, w))))
         .collect();
     let keeps: Vec<Vec<usize>> = sizes.iter().map(|&(s, _)| (0..s).collect()).collect();
-    let mats: Vec<BlockMats<'_>> = sizes
+    let steps: Vec<(usize, Rc<BlockStep>)> = sizes
         .iter()
         .zip(&offs)
         .zip(dense.iter().zip(&keeps))
-        .map(|((&(_, nb), &off), (d, keep))| BlockMats { off, nb, keep, kmc: [&d[0], &d[1], &d[2]] })
+        .map(|((&(_, nb), &off), (d, keep))| {
+            let mats = BlockMats { nb, keep, kmc: [&d[0], &d[1], &d[2]] };
+            (off, Rc::new(BlockStep::new(&mats, a0, a1).unwrap()))
+        })
         .collect();
-    let mut sys = TailSystem::new(n, &mats, &coup, a0, a1).unwrap();
+    let mut sys = TailSystem::new(n, steps, &coup, a0, a1).unwrap();
     let q1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
     let q2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).cos()).collect();
-    let mut y = vec![0.0; n];
-    sys.gather(&q1, &q2, &mut y);
-    let exact = &full[1] * DVector::from_column_slice(&q1) + &full[2] * DVector::from_column_slice(&q2);
-    for i in 0..n {
-        assert!((y[i] - exact[i]).abs() <= 1e-13 * exact.amax(), "M q1 + C q2 at {i}: {} vs {}", y[i], exact[i]);
-    }
+    let f: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin() * 0.5).collect();
     let kh = &full[0] + &full[1] * a0 + &full[2] * a1;
-    let sol = kh.lu().solve(&exact).unwrap();
+    let lu = kh.lu();
+    let rhs = &full[1] * DVector::from_column_slice(&q1)
+        + &full[2] * DVector::from_column_slice(&q2)
+        + DVector::from_column_slice(&f);
+    let sol = lu.solve(&rhs).unwrap();
+    let mut y = f.clone();
+    sys.gather_solve(&q1, &q2, &mut y);
+    // Static condensation and an explicit inverse per block against one LU: rounding (Â's
+    // condition ~10 here).
+    for i in 0..n {
+        assert!((y[i] - sol[i]).abs() <= 1e-13 * sol.amax(), "step's solve at {i}: {} vs {}", y[i], sol[i]);
+    }
+    let sol = lu.solve(&DVector::from_column_slice(&f)).unwrap();
+    let mut y = f.clone();
     sys.solve(&mut y);
     for i in 0..n {
         assert!((y[i] - sol[i]).abs() <= 1e-13 * sol.amax(), "solve at {i}: {} vs {}", y[i], sol[i]);

@@ -1,17 +1,22 @@
-//! The reduced tail's step system (tail.rs), dense block by block: the tail's matrices are dense
-//! blocks (a block's kept Craig–Bampton coordinates) coupled only through a few entries between
-//! their boundary coordinates, so the right-hand side M q₁ + C q₂ is a dense product per block
-//! (column by column: contiguous, vectorised) and the effective matrix Â = K + a0 M + a1 C is
-//! factored by an envelope (profile) Cholesky LLᵀ, stored by rows, with every block's interior
-//! modes ordered before its boundary: a block's interior rows reach back to its own first
-//! coordinate only, its boundary rows to the boundary of the block before (the fill stays in
-//! that envelope), so the factor is each block's dense triangle plus a thin band, and a solve
-//! is a dot product (forward) and an axpy (backward) per row over contiguous memory. M and C
-//! are symmetric: their lower triangles packed, and M's block among a block's modes is I
-//! (basis.rs), its diagonal alone. The same Newmark step as the sparse simplicial factor and
-//! row gather over the same entries it replaced, to rounding: on 16 × 30 m (dt 2 ms) the
-//! histories moved by at most 2.2e-8 of their peaks, as much as a mere change of the order of a
-//! dot product's partial sums here moved them (1.9e-8: how far this step amplifies its rounding).
+//! The reduced tail's step system (tail.rs), block by block. The tail's matrices are dense blocks
+//! (a block's kept Craig–Bampton coordinates: its boundary, then its fixed-interface modes)
+//! coupled only through a few entries between their boundary coordinates. Each block's modes are
+//! condensed onto its boundary (static condensation of the step's effective matrix
+//! Â = K + a0 M + a1 C): per block H = Â_II⁻¹ (explicit, symmetric, packed), W = H Â_IB and
+//! S = Â_BB − Â_BI W;
+//! the boundary coordinates of all blocks form a small envelope (profile) system of the S's and
+//! the couplings, factored LLᵀ. A solve is then, per block, one product by H (a single pass over
+//! it, the block's data together in cache), the boundary system, and x_I = H r_I − W x_B.
+//!
+//! The step's right-hand side M q₁ + C q₂ need not be formed among a block's modes: there M = I
+//! and K = Ω² (diagonal, basis.rs), so C = (Â − K − a0 M)/a1 and
+//! Â_II⁻¹ (M_II q₁ + C_II q₂) = q₂/a1 + H (M_II q₁ − (K_II + a0 M_II) q₂ / a1):
+//! the dense C_II is never read in the step (a block whose modes' M or K is not diagonal forms
+//! it, packed). Measured (perf, 64 × 30 m, the seed train at 80 km/h): with an envelope factor
+//! of the whole tail, its two substitutions and the product by C were 31 % of the passage; they
+//! read the factor twice and C once, both the size of H.
+use std::rc::Rc;
+
 use nalgebra::DMatrix;
 
 use crate::error::{Result, TtbiError};
@@ -20,36 +25,9 @@ use crate::fe::simd::multiversion;
 /// A coupling between two tail coordinates of different blocks: (row, col, K, M, C entries).
 pub(in crate::fe::stepper::window) type Coupling = (usize, usize, f64, f64, f64);
 
-/// One block of the tail: its first coordinate, its order and its M and C (symmetric: the lower
-/// triangle by columns, packed: column j's rows j..s); M's columns from `m_full` on hold their
-/// diagonal only (the block's modes: Φᵀ M_II Φ = I, basis.rs, exactly zero off the diagonal).
-struct Dense {
-    off: usize,
-    s: usize,
-    m: Vec<f64>,
-    m_full: usize,
-    c: Vec<f64>,
-}
-
-/// The tail's M, C by blocks and couplings, and Â's envelope factor.
-pub(in crate::fe::stepper::window) struct TailSystem {
-    n: usize,
-    blocks: Vec<Dense>,
-    /// Couplings between blocks (both orders): (row, col, M, C).
-    coup: Vec<(usize, usize, f64, f64)>,
-    /// Position p of the factor's order holds coordinate `perm[p]`.
-    perm: Vec<usize>,
-    /// Row p of L: columns first[p]..=p at row_ptr[p].. (the diagonal last).
-    first: Vec<usize>,
-    row_ptr: Vec<usize>,
-    l: Vec<f64>,
-    work: Vec<f64>,
-}
-
-/// A block given to `TailSystem::new`: its first coordinate, its boundary's coordinates (the
-/// first `nb`), and its coordinates' rows and columns `keep` of the matrices K, M, C.
+/// A block given to `BlockStep::new`: its boundary's coordinates (the first `nb`), and its
+/// coordinates' rows and columns `keep` of the matrices K, M, C.
 pub(in crate::fe::stepper::window) struct BlockMats<'a> {
-    pub off: usize,
     pub nb: usize,
     pub keep: &'a [usize],
     pub kmc: [&'a DMatrix<f64>; 3],
@@ -63,18 +41,183 @@ impl BlockMats<'_> {
     }
 }
 
-multiversion! { fn gather_isa<>(blocks: &[Dense], q1: &[f64], q2: &[f64], y: &mut [f64]) => gather_kernel }
-multiversion! { fn solve_isa<>(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) => solve_kernel }
+/// How a block's modes' own share of M q₁ + C q₂ enters its interior solve.
+enum Inner {
+    /// M_II and K_II diagonal: H (m ∘ q₁ − dk ∘ q₂) + q₂ / a1, dk = (K_ii + a0 M_ii)/a1.
+    Diagonal { m: Vec<f64>, dk: Vec<f64> },
+    /// Otherwise: H (M_II q₁ + C_II q₂), M_II and C_II packed (lower triangle by columns).
+    Dense { m: Vec<f64>, c: Vec<f64> },
+}
 
-/// y = M q₁ + C q₂ of every block.
+/// One block's condensed step: everything a step reads of it, for a Newmark step (a0, a1).
+pub(in crate::fe::stepper::window) struct BlockStep {
+    nb: usize,
+    ni: usize,
+    a01: (f64, f64),
+    /// H = Â_II⁻¹, packed (column j's rows j..ni).
+    h: Vec<f64>,
+    /// W = H Â_IB, by columns (ni each).
+    w: Vec<f64>,
+    /// The boundary rows of M and C over all the block's coordinates (nb rows of nb + ni, by
+    /// rows), and of Â over its modes (nb rows of ni).
+    mb: Vec<f64>,
+    cb: Vec<f64>,
+    ab: Vec<f64>,
+    /// S = Â_BB − Â_BI W (nb × nb by columns).
+    s: Vec<f64>,
+    inner: Inner,
+}
+
+fn packed(a: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    (0..n).flat_map(|j| (j..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect()
+}
+
+impl BlockStep {
+    /// The condensed step of block `b` with Â = K + a0 M + a1 C.
+    pub(in crate::fe::stepper::window) fn new(b: &BlockMats<'_>, a0: f64, a1: f64) -> Result<BlockStep> {
+        let (s, nb) = (b.keep.len(), b.nb);
+        let ni = s - nb;
+        let ah = |i: usize, j: usize| {
+            let (k, m, c) = b.entry(i, j);
+            k + a0 * m + a1 * c
+        };
+        let a_ii = DMatrix::from_fn(ni, ni, |i, j| ah(nb + i, nb + j));
+        let a_ib = DMatrix::from_fn(ni, nb, |i, j| ah(nb + i, j));
+        let chol = a_ii.cholesky().ok_or_else(|| {
+            TtbiError::Factorization(
+                "the moving window's reduced tail K + a0 M + a1 C is not positive definite among a block's modes"
+                    .to_string(),
+            )
+        })?;
+        let mut h = chol.inverse();
+        h = (&h + h.transpose()) * 0.5;
+        let w = &h * &a_ib;
+        let mut sm = DMatrix::from_fn(nb, nb, &ah) - a_ib.transpose() * &w;
+        sm = (&sm + sm.transpose()) * 0.5;
+        let rows = |pick: fn((f64, f64, f64)) -> f64| -> Vec<f64> {
+            (0..nb).flat_map(|i| (0..s).map(move |j| (i, j))).map(|(i, j)| pick(b.entry(i, j))).collect()
+        };
+        let (mb, cb) = (rows(|e| e.1), rows(|e| e.2));
+        let ab = (0..nb).flat_map(|i| (0..ni).map(move |j| (i, j))).map(|(i, j)| ah(i, nb + j)).collect();
+        let off_diagonal_zero = (0..ni).all(|j| {
+            (0..ni).all(|i| {
+                let (k, m, _) = b.entry(nb + i, nb + j);
+                i == j || (k == 0.0 && m == 0.0)
+            })
+        });
+        let inner = if off_diagonal_zero {
+            let m: Vec<f64> = (0..ni).map(|i| b.entry(nb + i, nb + i).1).collect();
+            let dk = (0..ni).map(|i| (b.entry(nb + i, nb + i).0 + a0 * m[i]) / a1).collect();
+            Inner::Diagonal { m, dk }
+        } else {
+            let pick =
+                |w: usize| DMatrix::from_fn(ni, ni, |i, j| [b.entry(nb + i, nb + j).1, b.entry(nb + i, nb + j).2][w]);
+            Inner::Dense { m: packed(&pick(0)), c: packed(&pick(1)) }
+        };
+        Ok(BlockStep {
+            nb,
+            ni,
+            a01: (a0, a1),
+            h: packed(&h),
+            w: w.as_slice().to_vec(),
+            mb,
+            cb,
+            ab,
+            s: sm.as_slice().to_vec(),
+            inner,
+        })
+    }
+
+    /// Whether it was made for the step (a0, a1).
+    pub(in crate::fe::stepper::window) fn is_for(&self, a0: f64, a1: f64) -> bool {
+        self.a01 == (a0, a1)
+    }
+
+    /// Its order (boundary and modes).
+    pub(in crate::fe::stepper::window) fn size(&self) -> usize {
+        self.nb + self.ni
+    }
+}
+
+/// The tail's blocks and couplings, and the boundary system's envelope factor.
+pub(in crate::fe::stepper::window) struct TailSystem {
+    n: usize,
+    /// (first coordinate, condensed step) of every block.
+    blocks: Vec<(usize, Rc<BlockStep>)>,
+    a1: f64,
+    /// Couplings between blocks (both orders): (row's position in the boundary system, col, M, C).
+    coup: Vec<(usize, usize, f64, f64)>,
+    /// Position p of the boundary system holds tail coordinate `bnd[p]`.
+    bnd: Vec<usize>,
+    /// Row p of L: columns first[p]..=p at row_ptr[p].. (the diagonal last).
+    first: Vec<usize>,
+    row_ptr: Vec<usize>,
+    l: Vec<f64>,
+    /// Scratch: the boundary system's right-hand side, and one block's interior.
+    work: Vec<f64>,
+    t: Vec<f64>,
+}
+
+multiversion! { fn interior_isa<>(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) => interior_kernel }
+multiversion! { fn solve_isa<>(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) => solve_kernel }
+multiversion! { fn back_isa<>(b: &BlockStep, xb: &[f64], xi: &mut [f64]) => back_kernel }
+
+/// One block's interior solve g_I = Â_II⁻¹ r_I and its boundary rows' right-hand side condensed,
+/// in place in the block's slice x (on entry the extra right-hand side; on exit g_I in the
+/// interior and r_B − Â_BI g_I on the boundary); with q = (q₁, q₂) of the block's coordinates
+/// the right-hand side M q₁ + C q₂ added (`Inner`). t: scratch of ni.
 #[inline(always)]
-fn gather_kernel(blocks: &[Dense], q1: &[f64], q2: &[f64], y: &mut [f64]) {
-    for b in blocks {
-        let (off, s) = (b.off, b.s);
-        let y = &mut y[off..off + s];
-        y.iter_mut().for_each(|v| *v = 0.0);
-        sym_mul_add(&b.m, b.m_full, &q1[off..off + s], y);
-        sym_mul_add(&b.c, s, &q2[off..off + s], y);
+fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) {
+    let (nb, ni, s) = (b.nb, b.ni, b.nb + b.ni);
+    let (xb, xi) = x.split_at_mut(nb);
+    t.copy_from_slice(xi);
+    if let Some((q1, q2)) = q {
+        let (q1b, q1i) = q1.split_at(nb);
+        let (q2b, q2i) = q2.split_at(nb);
+        match &b.inner {
+            Inner::Diagonal { m, dk } => {
+                for i in 0..ni {
+                    t[i] += m[i] * q1i[i] - dk[i] * q2i[i];
+                }
+            }
+            Inner::Dense { m, c } => {
+                sym_mul_add(m, ni, q1i, t);
+                sym_mul_add(c, ni, q2i, t);
+            }
+        }
+        // M_IB q₁_B + C_IB q₂_B: the boundary rows' interior entries, as columns.
+        for j in 0..nb {
+            let (mr, cr) = (&b.mb[j * s + nb..(j + 1) * s], &b.cb[j * s + nb..(j + 1) * s]);
+            let (a, c) = (q1b[j], q2b[j]);
+            for ((ti, mi), ci) in t.iter_mut().zip(mr).zip(cr) {
+                *ti += mi * a + ci * c;
+            }
+        }
+        for (j, x) in xb.iter_mut().enumerate() {
+            *x += dot(&b.mb[j * s..(j + 1) * s], q1) + dot(&b.cb[j * s..(j + 1) * s], q2);
+        }
+        match &b.inner {
+            Inner::Diagonal { .. } => xi.iter_mut().zip(q2i).for_each(|(x, q)| *x = q / a1),
+            Inner::Dense { .. } => xi.iter_mut().for_each(|x| *x = 0.0),
+        }
+    } else {
+        xi.iter_mut().for_each(|x| *x = 0.0);
+    }
+    sym_mul_add(&b.h, ni, t, xi);
+    for (j, x) in xb.iter_mut().enumerate() {
+        *x -= dot(&b.ab[j * ni..(j + 1) * ni], xi);
+    }
+}
+
+/// x_I ← g_I − W x_B.
+#[inline(always)]
+fn back_kernel(b: &BlockStep, xb: &[f64], xi: &mut [f64]) {
+    let ni = b.ni;
+    for (j, &x) in xb.iter().enumerate() {
+        for (v, w) in xi.iter_mut().zip(&b.w[j * ni..(j + 1) * ni]) {
+            *v -= w * x;
+        }
     }
 }
 
@@ -144,72 +287,63 @@ fn solve_kernel(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) {
 }
 
 impl TailSystem {
-    /// The system of tail blocks `blocks` (n coordinates in all) and couplings `coup`, with Â =
-    /// K + a0 M + a1 C factored.
+    /// The system of tail blocks `blocks` ((first coordinate, condensed step), n coordinates in
+    /// all) and couplings `coup` (between boundary coordinates), its boundary system factored.
     pub(in crate::fe::stepper::window) fn new(
         n: usize,
-        blocks: &[BlockMats<'_>],
+        blocks: Vec<(usize, Rc<BlockStep>)>,
         coup: &[Coupling],
         a0: f64,
         a1: f64,
     ) -> Result<TailSystem> {
-        // The factor's order: each block's modes, then its boundary.
-        let mut perm = Vec::with_capacity(n);
-        let mut first = Vec::with_capacity(n);
-        for b in blocks {
-            let (start, s) = (perm.len(), b.keep.len());
-            perm.extend((b.off + b.nb..b.off + s).chain(b.off..b.off + b.nb));
-            first.extend(std::iter::repeat_n(start, s));
+        assert_eq!(blocks.iter().map(|b| b.1.size()).sum::<usize>(), n, "the tail's blocks cover its coordinates");
+        // The boundary system's order: every block's boundary, block by block.
+        let mut bnd = Vec::new();
+        let mut first = Vec::new();
+        let mut pos = vec![usize::MAX; n];
+        for (off, b) in &blocks {
+            let start = bnd.len();
+            for (c, p) in pos.iter_mut().enumerate().skip(*off).take(b.nb) {
+                *p = bnd.len();
+                bnd.push(c);
+                first.push(start);
+            }
         }
-        assert_eq!(perm.len(), n, "the tail's blocks cover its coordinates");
-        let mut pos = vec![0usize; n];
-        for (p, &c) in perm.iter().enumerate() {
-            pos[c] = p;
-        }
+        let nbs = bnd.len();
+        let at = |c: usize| {
+            let p = pos[c];
+            assert!(p != usize::MAX, "a coupling between boundary coordinates");
+            p
+        };
         for &(r, c, ..) in coup {
-            let (pr, pc) = (pos[r], pos[c]);
+            let (pr, pc) = (at(r), at(c));
             if pc < pr {
                 first[pr] = first[pr].min(pc);
             }
         }
-        let mut row_ptr = vec![0usize; n + 1];
-        for p in 0..n {
+        let mut row_ptr = vec![0usize; nbs + 1];
+        for p in 0..nbs {
             row_ptr[p + 1] = row_ptr[p] + p - first[p] + 1;
         }
-        let mut l = vec![0.0; row_ptr[n]];
-        let mut dense = Vec::with_capacity(blocks.len());
-        for b in blocks {
-            let s = b.keep.len();
-            // M's columns of modes with no entry off the diagonal among the modes.
-            let m_full = if (b.nb..s).all(|j| (b.nb..s).all(|i| i == j || b.entry(i, j).1 == 0.0)) { b.nb } else { s };
-            let (mut m, mut c) = (Vec::with_capacity(s * (s + 1) / 2), Vec::with_capacity(s * (s + 1) / 2));
-            for j in 0..s {
-                for i in 0..s {
-                    let (kk, mm, cc) = b.entry(i, j);
-                    if i >= j {
-                        if j < m_full || i == j {
-                            m.push(mm);
-                        }
-                        c.push(cc);
-                    }
-                    let (pi, pj) = (pos[b.off + i], pos[b.off + j]);
-                    if pj <= pi {
-                        l[row_ptr[pi] + pj - first[pi]] += kk + a0 * mm + a1 * cc;
-                    }
+        let mut l = vec![0.0; row_ptr[nbs]];
+        for (off, b) in &blocks {
+            for j in 0..b.nb {
+                for i in j..b.nb {
+                    let (pi, pj) = (pos[off + i], pos[off + j]);
+                    l[row_ptr[pi] + pj - first[pi]] += b.s[j * b.nb + i];
                 }
             }
-            dense.push(Dense { off: b.off, s, m, m_full, c });
         }
         let mut mc = Vec::with_capacity(coup.len());
         for &(r, c, kk, mm, cc) in coup {
-            let (pr, pc) = (pos[r], pos[c]);
+            let (pr, pc) = (at(r), at(c));
             if pc < pr {
                 l[row_ptr[pr] + pc - first[pr]] += kk + a0 * mm + a1 * cc;
             }
-            mc.push((r, c, mm, cc));
+            mc.push((pr, c, mm, cc));
         }
         // Row-by-row Cholesky in the envelope.
-        for p in 0..n {
+        for p in 0..nbs {
             let fp = first[p];
             for j in fp..p {
                 let f = fp.max(first[j]);
@@ -223,32 +357,49 @@ impl TailSystem {
             if !(d > 0.0 && d.is_finite()) {
                 return Err(TtbiError::Factorization(format!(
                     "the moving window's reduced tail K + a0 M + a1 C is not positive definite (pivot {d:e} at coordinate {})",
-                    perm[p]
+                    bnd[p]
                 )));
             }
             l[rp + p - fp] = d.sqrt();
         }
-        Ok(TailSystem { n, blocks: dense, coup: mc, perm, first, row_ptr, l, work: vec![0.0; n] })
+        let ni_max = blocks.iter().map(|b| b.1.ni).max().unwrap_or(0);
+        Ok(TailSystem { n, blocks, a1, coup: mc, bnd, first, row_ptr, l, work: vec![0.0; nbs], t: vec![0.0; ni_max] })
     }
 
-    /// y = M q₁ + C q₂ (tail coordinates).
-    pub(in crate::fe::stepper::window) fn gather(&self, q1: &[f64], q2: &[f64], y: &mut [f64]) {
-        assert!(q1.len() == self.n && q2.len() == self.n && y.len() == self.n, "the tail's right-hand side: n");
-        gather_isa(crate::fe::simd::isa(), &self.blocks, q1, q2, y);
-        for &(r, c, m, cc) in &self.coup {
-            y[r] += m * q1[c] + cc * q2[c];
-        }
+    /// x ← Â⁻¹ (M q₁ + C q₂ + x) (tail coordinates): the step's solve with its right-hand side.
+    pub(in crate::fe::stepper::window) fn gather_solve(&mut self, q1: &[f64], q2: &[f64], x: &mut [f64]) {
+        assert!(q1.len() == self.n && q2.len() == self.n, "the tail's right-hand side: n");
+        self.run(Some((q1, q2)), x);
     }
 
     /// x ← Â⁻¹ x (tail coordinates).
     pub(in crate::fe::stepper::window) fn solve(&mut self, x: &mut [f64]) {
+        self.run(None, x);
+    }
+
+    fn run(&mut self, q: Option<(&[f64], &[f64])>, x: &mut [f64]) {
         assert_eq!(x.len(), self.n, "the tail's solve: n");
-        for (w, &c) in self.work.iter_mut().zip(&self.perm) {
+        let isa = crate::fe::simd::isa();
+        for (off, b) in &self.blocks {
+            let r = *off..off + b.size();
+            let qb = q.map(|(q1, q2)| (&q1[r.clone()], &q2[r.clone()]));
+            interior_isa(isa, b, self.a1, qb, &mut self.t[..b.ni], &mut x[r]);
+        }
+        for (w, &c) in self.work.iter_mut().zip(&self.bnd) {
             *w = x[c];
         }
-        solve_isa(crate::fe::simd::isa(), &self.l, &self.row_ptr, &self.first, &mut self.work);
-        for (w, &c) in self.work.iter().zip(&self.perm) {
+        if let Some((q1, q2)) = q {
+            for &(pr, c, m, cc) in &self.coup {
+                self.work[pr] += m * q1[c] + cc * q2[c];
+            }
+        }
+        solve_isa(isa, &self.l, &self.row_ptr, &self.first, &mut self.work);
+        for (w, &c) in self.work.iter().zip(&self.bnd) {
             x[c] = *w;
+        }
+        for (off, b) in &self.blocks {
+            let (xb, xi) = x[*off..off + b.size()].split_at_mut(b.nb);
+            back_isa(isa, b, xb, xi);
         }
     }
 }
