@@ -97,6 +97,11 @@ fn a_bases_modes_have_the_identity_mass_and_their_squared_frequencies_as_stiffne
         }
         assert_eq!(red.m[(i, i)], 1.0);
         let w = w2[i - nb];
-        assert!((red.k[(i, i)] - w).abs() <= 1e-9 * w2[w2.len() - 1], "ω² of mode {}: {} against {w}", i - nb, red.k[(i, i)]);
+        assert!(
+            (red.k[(i, i)] - w).abs() <= 1e-9 * w2[w2.len() - 1],
+            "ω² of mode {}: {} against {w}",
+            i - nb,
+            red.k[(i, i)]
+        );
     }
 }

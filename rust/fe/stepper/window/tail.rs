@@ -11,7 +11,8 @@
 //! and the window, are coupled by the global matrices' entries between their boundary DOFs.
 //!
 //! The step is the monolithic Newmark step of window + tail, by block elimination: with the
-//! tail's effective matrix Â_t (factored once per jump), its right-hand side r_t, and Â_wt the
+//! tail's effective matrix Â_t (tail/system.rs: each block's modes condensed onto its boundary,
+//! the boundaries factored once per jump), its right-hand side r_t, and Â_wt the
 //! coupling to the window, the window solves (Â_w − Â_wt Â_t⁻¹ Â_tw) x_w = r_w − Â_wt Â_t⁻¹ r_t
 //! (the Schur complement is a rank-p update of the window's own factor on its p rows coupled
 //! to the tail, `EffectiveFactor::set_update`; the unit-load columns of the contact are its
@@ -171,7 +172,9 @@ impl Tail {
                     b.a_before = (&b.probe_t * ya_b).iter().copied().collect();
                 }
                 b.keep = kept.iter().map(|&i| b.keep[i]).collect();
-                b.step = None;
+                // Its condensed step without the modes left out (out: among the modes, from nb).
+                let out_modes: Vec<usize> = out.iter().map(|&i| i - nb).collect();
+                b.step = b.step.as_ref().and_then(|s| s.without(&out_modes).ok()).map(Rc::new);
                 b.probe_t = DMatrix::from_fn(b.probe_dofs.len(), kept.len(), |r, j| b.probe_t[(r, kept[j])]);
                 if !self.fresh.contains(&bi) {
                     self.fresh.push(bi);
@@ -415,10 +418,8 @@ impl Tail {
         for &bi in &self.fresh {
             let b = &mut self.blocks[bi];
             let idx = &b.keep;
-            let mb = DMatrix::from_fn(idx.len(), idx.len(), |i, j| b.red.m[(idx[i], idx[j])]);
             let r = DVector::from_iterator(idx.len(), (0..idx.len()).map(|i| res[b.off + i]));
-            if let Some(ch) = mb.cholesky() {
-                let d = ch.solve(&r);
+            if let Some(d) = mass_solve(&b.red.m, idx, b.red.bnd.len(), r) {
                 for (i, di) in d.iter().enumerate() {
                     self.ya[b.off + i] += di;
                 }
@@ -458,4 +459,24 @@ impl Tail {
         }
         f.iter().fold(0.0f64, |p, e| p.max(e.1.abs()))
     }
+}
+
+/// M⁻¹ r for the rows and columns `idx` of a block's reduced mass `m` (its first `nb` the
+/// boundary): where M is I among the modes (basis.rs), by the boundary's Schur complement,
+/// M = [[A, B], [Bᵀ, I]]: (A − B Bᵀ) d_B = r_B − B r_η, d_η = r_η − Bᵀ d_B (nb² operations per
+/// mode instead of a Cholesky of the block's order cubed, at each joining and pruning); a dense
+/// Cholesky otherwise. None when M is not positive definite.
+pub(super) fn mass_solve(m: &DMatrix<f64>, idx: &[usize], nb: usize, r: DVector<f64>) -> Option<DVector<f64>> {
+    let s = idx.len();
+    let identity = (nb..s).all(|j| (nb..s).all(|i| m[(idx[i], idx[j])] == if i == j { 1.0 } else { 0.0 }));
+    if !identity {
+        let mb = DMatrix::from_fn(s, s, |i, j| m[(idx[i], idx[j])]);
+        return mb.cholesky().map(|ch| ch.solve(&r));
+    }
+    let b = DMatrix::from_fn(nb, s - nb, |i, j| m[(idx[i], idx[nb + j])]);
+    let a = DMatrix::from_fn(nb, nb, |i, j| m[(idx[i], idx[j])]) - &b * b.transpose();
+    let (rb, re) = (r.rows(0, nb).into_owned(), r.rows(nb, s - nb).into_owned());
+    let db = a.cholesky()?.solve(&(rb - &b * &re));
+    let de = re - b.transpose() * &db;
+    Some(DVector::from_iterator(s, db.iter().chain(de.iter()).copied()))
 }

@@ -203,3 +203,77 @@ fn the_tail_system_is_the_whole_matrices_block_by_block() {
         assert!((y[i] - sol[i]).abs() <= 1e-13 * sol.amax(), "solve at {i}: {} vs {}", y[i], sol[i]);
     }
 }
+
+/// A block's condensed step without some of its modes (`BlockStep::without`, the Schur
+/// complement of H) against the step made anew from the rows and columns kept: both the diagonal
+/// form (M = I, K diagonal among the modes) and the dense one, one block alone.
+#[test]
+fn a_block_without_modes_left_out_is_the_block_made_anew() {
+    use std::rc::Rc;
+
+    use super::tail::system::{BlockMats, BlockStep, TailSystem};
+    let (s, nb) = (12usize, 3usize);
+    let x = |i: usize, j: usize, w: usize| (((i * 13 + j * 29 + w * 5) % 19) as f64 / 19.0 - 0.5) * 0.3;
+    for diagonal in [true, false] {
+        let e = |i: usize, j: usize, w: usize| {
+            let (a, b) = (i.min(j), i.max(j));
+            if diagonal && w < 2 && i >= nb && j >= nb {
+                if i == j {
+                    [40.0 + 7.0 * i as f64, 1.0][w]
+                } else {
+                    0.0
+                }
+            } else if i == j {
+                [60.0, 3.0, 2.0][w] + x(a, b, w)
+            } else {
+                x(a, b, w)
+            }
+        };
+        let d: [DMatrix<f64>; 3] = [0, 1, 2].map(|w| DMatrix::from_fn(s, s, |i, j| e(i, j, w)));
+        let (a0, a1) = (8.0, 3.0);
+        let all: Vec<usize> = (0..s).collect();
+        let full = BlockStep::new(&BlockMats { nb, keep: &all, kmc: [&d[0], &d[1], &d[2]] }, a0, a1).unwrap();
+        let out = [1usize, 4, 5, 8]; // among the modes
+        let keep: Vec<usize> = (0..s).filter(|&c| c < nb || !out.contains(&(c - nb))).collect();
+        let anew = BlockStep::new(&BlockMats { nb, keep: &keep, kmc: [&d[0], &d[1], &d[2]] }, a0, a1).unwrap();
+        let down = full.without(&out).unwrap();
+        let n = keep.len();
+        let q1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).sin()).collect();
+        let q2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).cos()).collect();
+        let f: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 * 1.7).cos()).collect();
+        let solve = |b: BlockStep| {
+            let mut sys = TailSystem::new(n, vec![(0, Rc::new(b))], &[], a0, a1).unwrap();
+            let mut y = f.clone();
+            sys.gather_solve(&q1, &q2, &mut y);
+            y
+        };
+        let (ya, yd) = (solve(anew), solve(down));
+        let amax = ya.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // A Schur complement of an inverse against a new inverse (Â's condition ~50): rounding.
+        for i in 0..n {
+            assert!((ya[i] - yd[i]).abs() <= 1e-13 * amax, "diagonal {diagonal}, at {i}: {} vs {}", yd[i], ya[i]);
+        }
+    }
+}
+
+/// The tail's mass solve (`mass_solve`: the boundary's Schur complement where M is I among the
+/// modes) against nalgebra's LU of the same rows and columns.
+#[test]
+fn the_tail_mass_solve_is_the_dense_solve() {
+    let (s, nb) = (9usize, 3usize);
+    let m = DMatrix::from_fn(s, s, |i, j| {
+        if i >= nb && j >= nb {
+            (i == j) as u8 as f64
+        } else if i == j {
+            4.0 + i as f64
+        } else {
+            0.1 * (((i * 7 + j * 7) % 5) as f64 - 2.0)
+        }
+    });
+    let idx: Vec<usize> = vec![0, 1, 2, 3, 5, 6, 8];
+    let r = DVector::from_fn(idx.len(), |i, _| (i as f64 * 0.9).sin());
+    let got = super::tail::mass_solve(&m, &idx, nb, r.clone()).unwrap();
+    let sub = DMatrix::from_fn(idx.len(), idx.len(), |i, j| m[(idx[i], idx[j])]);
+    let exact = sub.lu().solve(&r).unwrap();
+    assert!((&got - &exact).amax() <= 1e-14 * exact.amax(), "{got} against {exact}");
+}

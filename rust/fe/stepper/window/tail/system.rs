@@ -63,14 +63,28 @@ pub(in crate::fe::stepper::window) struct BlockStep {
     mb: Vec<f64>,
     cb: Vec<f64>,
     ab: Vec<f64>,
-    /// S = Â_BB − Â_BI W (nb × nb by columns).
+    /// S = Â_BB − Â_BI W and Â_BB (nb × nb by columns).
     s: Vec<f64>,
+    a_bb: Vec<f64>,
     inner: Inner,
 }
 
 fn packed(a: &DMatrix<f64>) -> Vec<f64> {
     let n = a.nrows();
     (0..n).flat_map(|j| (j..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect()
+}
+
+/// The symmetric matrix of order n whose lower triangle `packed` holds.
+fn unpacked(a: &[f64], n: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(n, n);
+    let mut p = 0;
+    for j in 0..n {
+        for i in j..n {
+            (m[(i, j)], m[(j, i)]) = (a[p], a[p]);
+            p += 1;
+        }
+    }
+    m
 }
 
 impl BlockStep {
@@ -93,7 +107,8 @@ impl BlockStep {
         let mut h = chol.inverse();
         h = (&h + h.transpose()) * 0.5;
         let w = &h * &a_ib;
-        let mut sm = DMatrix::from_fn(nb, nb, &ah) - a_ib.transpose() * &w;
+        let a_bb = DMatrix::from_fn(nb, nb, &ah);
+        let mut sm = &a_bb - a_ib.transpose() * &w;
         sm = (&sm + sm.transpose()) * 0.5;
         let rows = |pick: fn((f64, f64, f64)) -> f64| -> Vec<f64> {
             (0..nb).flat_map(|i| (0..s).map(move |j| (i, j))).map(|(i, j)| pick(b.entry(i, j))).collect()
@@ -125,6 +140,62 @@ impl BlockStep {
             cb,
             ab,
             s: sm.as_slice().to_vec(),
+            a_bb: a_bb.as_slice().to_vec(),
+            inner,
+        })
+    }
+
+    /// The condensed step of this block without its modes `out` (indices among its modes,
+    /// sorted): the inverse of Â_II's remaining rows and columns from H's by the Schur complement
+    /// H_KK − H_KO H_OO⁻¹ H_OK (|K|² |O| operations instead of |K|³ for a new inverse: a block
+    /// next to the window leaves out a few of its ~200 modes at each pruning).
+    pub(in crate::fe::stepper::window) fn without(&self, out: &[usize]) -> Result<BlockStep> {
+        let (nb, ni) = (self.nb, self.ni);
+        let keep: Vec<usize> = (0..ni).filter(|i| out.binary_search(i).is_err()).collect();
+        let (nk, no) = (keep.len(), out.len());
+        let h = unpacked(&self.h, ni);
+        let h_oo = DMatrix::from_fn(no, no, |i, j| h[(out[i], out[j])]);
+        let h_ok = DMatrix::from_fn(no, nk, |i, j| h[(out[i], keep[j])]);
+        let chol = h_oo.cholesky().ok_or_else(|| {
+            TtbiError::Factorization("the moving window's reduced tail: a block's modes left out".to_string())
+        })?;
+        let x = chol.solve(&h_ok);
+        let mut hk = DMatrix::from_fn(nk, nk, |i, j| h[(keep[i], keep[j])]) - h_ok.transpose() * x;
+        hk = (&hk + hk.transpose()) * 0.5;
+        let a_kb = DMatrix::from_fn(nk, nb, |i, j| self.ab[j * ni + keep[i]]);
+        let w = &hk * &a_kb;
+        let a_bb = DMatrix::from_column_slice(nb, nb, &self.a_bb);
+        let mut sm = &a_bb - a_kb.transpose() * &w;
+        sm = (&sm + sm.transpose()) * 0.5;
+        let (s_old, s_new) = (nb + ni, nb + nk);
+        let cols = |j: usize| (0..nb).chain(keep.iter().map(|&i| nb + i)).map(move |c| j * s_old + c);
+        let mb = (0..nb).flat_map(cols).map(|p| self.mb[p]).collect::<Vec<f64>>();
+        let cb = (0..nb).flat_map(cols).map(|p| self.cb[p]).collect::<Vec<f64>>();
+        debug_assert_eq!(mb.len(), nb * s_new);
+        let ab = (0..nb).flat_map(|j| keep.iter().map(move |&i| self.ab[j * ni + i])).collect();
+        let inner = match &self.inner {
+            Inner::Diagonal { m, dk } => {
+                Inner::Diagonal { m: keep.iter().map(|&i| m[i]).collect(), dk: keep.iter().map(|&i| dk[i]).collect() }
+            }
+            Inner::Dense { m, c } => {
+                let sub = |a: &[f64]| {
+                    let a = unpacked(a, ni);
+                    packed(&DMatrix::from_fn(nk, nk, |i, j| a[(keep[i], keep[j])]))
+                };
+                Inner::Dense { m: sub(m), c: sub(c) }
+            }
+        };
+        Ok(BlockStep {
+            nb,
+            ni: nk,
+            a01: self.a01,
+            h: packed(&hk),
+            w: w.as_slice().to_vec(),
+            mb,
+            cb,
+            ab,
+            s: sm.as_slice().to_vec(),
+            a_bb: self.a_bb.clone(),
             inner,
         })
     }
