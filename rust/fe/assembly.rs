@@ -11,11 +11,20 @@ use crate::spec::{DampingFit, ModelSpec};
 
 /// Compressed sparse column matrix (symmetric matrices stored in full) for matvecs.
 #[derive(Debug, Clone)]
+/// A sparse matrix by columns. Its indices are u32: on 256 × 30 m spans (130 278 DOFs, about a
+/// million entries in each of K, M and C) usize indices held 12 MB more for the whole run,
+/// against peak memory ≤ the records + 150 MB (issue 33). Read a column with `col`.
 pub struct Csc {
     pub n: usize,
-    pub col_ptr: Vec<usize>,
-    pub row_idx: Vec<usize>,
+    pub col_ptr: Vec<u32>,
+    pub row_idx: Vec<u32>,
     pub val: Vec<f64>,
+}
+
+/// An index or a count of a sparse matrix as u32 (at most 2³² − 1 DOFs and entries: a model of
+/// that size would need hundreds of GB first).
+fn index32(i: usize) -> u32 {
+    u32::try_from(i).expect("a sparse matrix of fewer than 2^32 rows and entries")
 }
 
 impl Csc {
@@ -39,7 +48,9 @@ impl Csc {
             sorted[start[j]..start[j + 1]].sort_by_key(|a| a.0);
         }
         let t = sorted;
-        let mut col_ptr = vec![0usize; n + 1];
+        index32(n);
+        index32(t.len());
+        let mut col_ptr = vec![0u32; n + 1];
         let mut row_idx = Vec::with_capacity(t.len());
         let mut val: Vec<f64> = Vec::with_capacity(t.len());
         let mut last: Option<(usize, usize)> = None;
@@ -47,7 +58,7 @@ impl Csc {
             if last == Some((i, j)) {
                 *val.last_mut().unwrap() += v;
             } else {
-                row_idx.push(i);
+                row_idx.push(i as u32);
                 val.push(v);
                 col_ptr[j + 1] += 1;
                 last = Some((i, j));
@@ -58,6 +69,24 @@ impl Csc {
         }
         Csc { n, col_ptr, row_idx, val }
     }
+
+    /// A matrix of order n from its columns' entries (rows ascending within each): col_ptr
+    /// (n + 1 offsets), row_idx, val.
+    pub fn from_parts(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>, val: Vec<f64>) -> Csc {
+        index32(n);
+        index32(val.len());
+        let col_ptr = col_ptr.into_iter().map(|p| p as u32).collect();
+        let row_idx = row_idx.into_iter().map(|i| i as u32).collect();
+        Csc { n, col_ptr, row_idx, val }
+    }
+
+    /// The entries (row, value) of column j.
+    #[inline]
+    pub fn col(&self, j: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize;
+        self.row_idx[r.clone()].iter().map(|&i| i as usize).zip(self.val[r].iter().copied())
+    }
+
     /// y += a · A x
     pub fn mul_add(&self, a: f64, x: &[f64], y: &mut [f64]) {
         for (j, &x_j) in x[..self.n].iter().enumerate() {
@@ -65,8 +94,8 @@ impl Csc {
             if xj == 0.0 {
                 continue;
             }
-            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
-                y[self.row_idx[k]] += self.val[k] * xj;
+            for (i, v) in self.col(j) {
+                y[i] += v * xj;
             }
         }
     }
@@ -78,9 +107,7 @@ impl Csc {
     pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let mut t = Vec::with_capacity(self.val.len());
         for j in 0..self.n {
-            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
-                t.push((self.row_idx[k], j, self.val[k]));
-            }
+            t.extend(self.col(j).map(|(i, v)| (i, j, v)));
         }
         t
     }
@@ -322,8 +349,8 @@ mod tests {
             }
         }
         let a = Csc::from_triplets(n, &t);
-        assert_eq!(a.row_idx, rows);
+        assert_eq!(a.row_idx.iter().map(|&i| i as usize).collect::<Vec<_>>(), rows);
         assert!(a.val.iter().zip(&vals).all(|(x, y)| x.to_bits() == y.to_bits()));
-        assert_eq!(a.col_ptr[n], vals.len());
+        assert_eq!(a.col_ptr[n] as usize, vals.len());
     }
 }

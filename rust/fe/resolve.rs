@@ -270,10 +270,10 @@ pub fn system_matrices(m: &Model, decks_only: bool) -> crate::Result<SystemMatri
     let pick = |a: &Csc| -> CscParts {
         let (mut data, mut idx, mut ptr) = (Vec::new(), Vec::new(), vec![0]);
         for &j in &keep {
-            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
-                let r = new_index[a.row_idx[k]];
+            for (i, v) in a.col(j) {
+                let r = new_index[i];
                 if r != usize::MAX {
-                    data.push(a.val[k]);
+                    data.push(v);
                     idx.push(r);
                 }
             }

@@ -35,6 +35,8 @@ impl Column {
 }
 
 pub(super) struct ColumnCache {
+    /// The column of DOF off + i at i, for the rows the factor solves for (a moving window's
+    /// only: on 256 × 30 m a slot for every DOF of the line held 4 MB for the whole run).
     cols: Vec<Option<Column>>,
     /// Live columns by the x of their DOF (min-heap): the one the last wheel passes first is on top.
     order: BinaryHeap<Reverse<(u64, usize)>>,
@@ -80,8 +82,17 @@ impl ColumnCache {
         }
         self.order.clear();
         self.off = off;
+        self.cols.clear();
+        self.cols.resize_with(rows, || None);
+        self.cols.shrink_to_fit();
         self.scratch.clear();
         self.scratch.resize(rows, 0.0);
+        self.scratch.shrink_to_fit();
+    }
+
+    /// Whether DOF d is one of the rows the factor solves for and has no column yet.
+    fn missing(&self, d: usize) -> bool {
+        self.solves(d) && self.cols[d - self.off].is_none()
     }
 
     /// Whether DOF d is one of the rows the factor solves for.
@@ -90,7 +101,7 @@ impl ColumnCache {
     }
 
     pub(super) fn ensure(&mut self, d: usize, fact: &mut EffectiveFactor) {
-        if self.cols[d].is_some() || !self.solves(d) {
+        if !self.missing(d) {
             return;
         }
         self.scratch.iter_mut().for_each(|x| *x = 0.0);
@@ -104,15 +115,14 @@ impl ColumnCache {
     /// The columns of every DOF of surface element `elem` (a wheel is on it): those missing are
     /// computed in one batch with the next missing ones ahead (`PREFETCH`).
     pub(super) fn ensure_ahead(&mut self, surface: &[SurfaceElement], elem: usize, fact: &mut EffectiveFactor) {
-        let missing =
-            |c: &Self, e: usize| surface[e].dofs.iter().flatten().any(|&d| c.cols[d].is_none() && c.solves(d));
+        let missing = |c: &Self, e: usize| surface[e].dofs.iter().flatten().any(|&d| c.missing(d));
         if elem >= surface.len() || !missing(self, elem) {
             return;
         }
         self.batch_dofs.clear();
         'elements: for el in surface.iter().skip(elem).take(PREFETCH_ELEMENTS) {
             for &d in el.dofs.iter().flatten() {
-                if self.cols[d].is_none() && self.solves(d) && !self.batch_dofs.contains(&d) {
+                if self.missing(d) && !self.batch_dofs.contains(&d) {
                     if self.batch_dofs.len() == PREFETCH {
                         break 'elements;
                     }
@@ -147,7 +157,7 @@ impl ColumnCache {
                 if out.len() == max {
                     return;
                 }
-                if self.cols[d].is_none() && self.solves(d) && !out.contains(&d) {
+                if self.missing(d) && !out.contains(&d) {
                     out.push(d);
                 }
             }
@@ -202,7 +212,7 @@ impl ColumnCache {
             let mut val = self.pool.pop().unwrap_or_default();
             val.clear();
             val.extend((lo..hi).map(|i| x[i * k + m]));
-            self.cols[d] = Some(Column { lo: lo + self.off, val });
+            self.cols[dl] = Some(Column { lo: lo + self.off, val });
             self.order.push(Reverse((order_key(self.dof_x[d]), d)));
             self.computed += 1;
             self.max_live = self.max_live.max(self.order.len());
@@ -214,7 +224,7 @@ impl ColumnCache {
             if key >= order_key(x_behind) {
                 break;
             }
-            if let Some(c) = self.cols[d].take() {
+            if let Some(c) = self.cols[d - self.off].take() {
                 self.pool.push(c.val);
             }
             self.order.pop();
@@ -222,7 +232,7 @@ impl ColumnCache {
     }
     #[inline]
     pub(super) fn get(&self, d: usize) -> &Column {
-        self.cols[d].as_ref().unwrap()
+        self.cols[d - self.off].as_ref().unwrap()
     }
 }
 

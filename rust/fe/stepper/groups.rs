@@ -28,8 +28,8 @@ pub struct InfraFingerprint {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 struct MatrixBits {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
     val: Vec<u64>,
 }
 

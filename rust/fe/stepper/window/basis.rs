@@ -86,13 +86,13 @@ fn split(a: &Csc, at: &[(bool, usize)], ni: usize, nb: usize) -> (DMatrix<f64>, 
     let (mut ii, mut ib) = (DMatrix::zeros(ni, ni), DMatrix::zeros(ni, nb));
     for j in 0..a.n {
         let (j_in, jj) = at[j];
-        for p in a.col_ptr[j]..a.col_ptr[j + 1] {
-            let (i_in, i) = at[a.row_idx[p]];
+        for (r, v) in a.col(j) {
+            let (i_in, i) = at[r];
             if i_in {
                 if j_in {
-                    ii[(i, jj)] += a.val[p];
+                    ii[(i, jj)] += v;
                 } else {
-                    ib[(i, jj)] += a.val[p];
+                    ib[(i, jj)] += v;
                 }
             }
         }

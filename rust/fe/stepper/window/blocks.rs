@@ -97,16 +97,15 @@ pub(super) fn restrict(c: &Csc, lo: usize, hi: usize) -> Csc {
     let (mut row_idx, mut val) = (Vec::new(), Vec::new());
     col_ptr.push(0);
     for j in lo..hi {
-        for p in c.col_ptr[j]..c.col_ptr[j + 1] {
-            let r = c.row_idx[p];
+        for (r, v) in c.col(j) {
             if r >= lo && r < hi {
                 row_idx.push(r - lo);
-                val.push(c.val[p]);
+                val.push(v);
             }
         }
         col_ptr.push(row_idx.len());
     }
-    Csc { n: hi - lo, col_ptr, row_idx, val }
+    Csc::from_parts(hi - lo, col_ptr, row_idx, val)
 }
 
 /// The terms of `lr` on DOFs lo..hi, numbered from lo; an error when a term lies partly
@@ -135,7 +134,7 @@ pub(super) fn restrict_low_rank(lr: &LowRank, lo: usize, hi: usize) -> std::resu
 pub(super) const SAME_REL: f64 = 1e-8;
 
 /// A matrix as compared: order, column pointers, rows, values, the largest magnitude.
-type Compared = (usize, Vec<usize>, Vec<usize>, Vec<f64>, f64);
+type Compared = (usize, Vec<u32>, Vec<u32>, Vec<f64>, f64);
 
 /// The values of a restricted system (its matrices and low-rank terms), to compare by value.
 pub(super) struct Signature {
@@ -152,10 +151,10 @@ fn amax(v: &[f64]) -> f64 {
 
 /// Whether two CSC matrices of one order agree entry by entry within `tol` (an entry absent
 /// from one counts as zero there).
-fn close(a: (&[usize], &[usize], &[f64]), b: (&[usize], &[usize], &[f64]), tol: f64) -> bool {
+fn close(a: (&[u32], &[u32], &[f64]), b: (&[u32], &[u32], &[f64]), tol: f64) -> bool {
     let n = a.0.len() - 1;
     (0..n).all(|j| {
-        let (mut p, pe, mut q, qe) = (a.0[j], a.0[j + 1], b.0[j], b.0[j + 1]);
+        let (mut p, pe, mut q, qe) = (a.0[j] as usize, a.0[j + 1] as usize, b.0[j] as usize, b.0[j + 1] as usize);
         while p < pe || q < qe {
             let (ra, rb) = (a.1.get(p).filter(|_| p < pe), b.1.get(q).filter(|_| q < qe));
             let (x, y) = match (ra, rb) {

@@ -26,7 +26,7 @@ fn boundary(mats: [&Csc; 3], s: usize, e: usize) -> Vec<usize> {
     let mut b: Vec<usize> = Vec::new();
     for mat in mats {
         for j in s..e {
-            if (mat.col_ptr[j]..mat.col_ptr[j + 1]).any(|p| mat.row_idx[p] < s || mat.row_idx[p] >= e) {
+            if mat.col(j).any(|(r, _)| r < s || r >= e) {
                 b.push(j - s);
             }
         }

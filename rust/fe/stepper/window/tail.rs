@@ -241,8 +241,8 @@ impl Tail {
         let mut entries: std::collections::BTreeMap<(usize, usize), [f64; 3]> = Default::default();
         for &(d, _, _) in &bmap {
             for (w, mat) in mats.iter().enumerate() {
-                for p in mat.col_ptr[d]..mat.col_ptr[d + 1] {
-                    entries.entry((mat.row_idx[p], d)).or_insert([0.0; 3])[w] += mat.val[p];
+                for (r, v) in mat.col(d) {
+                    entries.entry((r, d)).or_insert([0.0; 3])[w] += v;
                 }
             }
         }
