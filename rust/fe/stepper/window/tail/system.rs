@@ -317,7 +317,10 @@ fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
     }
 }
 
-/// a · b with eight partial sums (a fixed order: the same bits on every ISA).
+/// a · b with eight partial sums (a fixed order: the same bits on every ISA), added as the halves
+/// of a vector of eight are: (0 + 4, 2 + 6) then (1 + 5, 3 + 7). Summed as (0 + 4) + (1 + 5) first,
+/// the compiler paired lanes 0 and 2 and shuffled every load to do so (the product by H, perf on
+/// 64 × 30 m: 19.6 → 16.9 % of the passage).
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len();
@@ -330,7 +333,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
             acc[w] += x[w] * y[w];
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    let mut s = ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]));
     for (x, y) in ra.iter().zip(rb) {
         s += x * y;
     }
