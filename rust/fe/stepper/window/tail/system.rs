@@ -104,12 +104,8 @@ impl BlockStep {
                     .to_string(),
             )
         })?;
-        let mut h = chol.inverse();
-        h = (&h + h.transpose()) * 0.5;
-        let w = &h * &a_ib;
+        let h = chol.inverse();
         let a_bb = DMatrix::from_fn(nb, nb, &ah);
-        let mut sm = &a_bb - a_ib.transpose() * &w;
-        sm = (&sm + sm.transpose()) * 0.5;
         let rows = |pick: fn((f64, f64, f64)) -> f64| -> Vec<f64> {
             (0..nb).flat_map(|i| (0..s).map(move |j| (i, j))).map(|(i, j)| pick(b.entry(i, j))).collect()
         };
@@ -130,10 +126,28 @@ impl BlockStep {
                 |w: usize| DMatrix::from_fn(ni, ni, |i, j| [b.entry(nb + i, nb + j).1, b.entry(nb + i, nb + j).2][w]);
             Inner::Dense { m: packed(&pick(0)), c: packed(&pick(1)) }
         };
-        Ok(BlockStep {
-            nb,
-            ni,
-            a01: (a0, a1),
+        Ok(BlockStep::of(h, &a_ib, a_bb, (a0, a1), [mb, cb, ab], inner))
+    }
+
+    /// The step of H (Â_II⁻¹, symmetrised here), Â_IB and Â_BB: W = H Â_IB, S = Â_BB − Â_BI W;
+    /// the boundary rows `rows` (M, C over the block, Â over its modes) and the modes' `inner`.
+    fn of(
+        h: DMatrix<f64>,
+        a_ib: &DMatrix<f64>,
+        a_bb: DMatrix<f64>,
+        a01: (f64, f64),
+        rows: [Vec<f64>; 3],
+        inner: Inner,
+    ) -> BlockStep {
+        let h = (&h + h.transpose()) * 0.5;
+        let w = &h * a_ib;
+        let sm = &a_bb - a_ib.transpose() * &w;
+        let sm = (&sm + sm.transpose()) * 0.5;
+        let [mb, cb, ab] = rows;
+        BlockStep {
+            nb: a_ib.ncols(),
+            ni: a_ib.nrows(),
+            a01,
             h: packed(&h),
             w: w.as_slice().to_vec(),
             mb,
@@ -142,7 +156,7 @@ impl BlockStep {
             s: sm.as_slice().to_vec(),
             a_bb: a_bb.as_slice().to_vec(),
             inner,
-        })
+        }
     }
 
     /// The condensed step of this block without its modes `out` (indices among its modes,
@@ -160,19 +174,15 @@ impl BlockStep {
             TtbiError::Factorization("the moving window's reduced tail: a block's modes left out".to_string())
         })?;
         let x = chol.solve(&h_ok);
-        let mut hk = DMatrix::from_fn(nk, nk, |i, j| h[(keep[i], keep[j])]) - h_ok.transpose() * x;
-        hk = (&hk + hk.transpose()) * 0.5;
+        let hk = DMatrix::from_fn(nk, nk, |i, j| h[(keep[i], keep[j])]) - h_ok.transpose() * x;
         let a_kb = DMatrix::from_fn(nk, nb, |i, j| self.ab[j * ni + keep[i]]);
-        let w = &hk * &a_kb;
         let a_bb = DMatrix::from_column_slice(nb, nb, &self.a_bb);
-        let mut sm = &a_bb - a_kb.transpose() * &w;
-        sm = (&sm + sm.transpose()) * 0.5;
         let (s_old, s_new) = (nb + ni, nb + nk);
         let cols = |j: usize| (0..nb).chain(keep.iter().map(|&i| nb + i)).map(move |c| j * s_old + c);
         let mb = (0..nb).flat_map(cols).map(|p| self.mb[p]).collect::<Vec<f64>>();
         let cb = (0..nb).flat_map(cols).map(|p| self.cb[p]).collect::<Vec<f64>>();
         debug_assert_eq!(mb.len(), nb * s_new);
-        let ab = (0..nb).flat_map(|j| keep.iter().map(move |&i| self.ab[j * ni + i])).collect();
+        let ab: Vec<f64> = (0..nb).flat_map(|j| keep.iter().map(move |&i| self.ab[j * ni + i])).collect();
         let inner = match &self.inner {
             Inner::Diagonal { m, dk } => {
                 Inner::Diagonal { m: keep.iter().map(|&i| m[i]).collect(), dk: keep.iter().map(|&i| dk[i]).collect() }
@@ -185,19 +195,7 @@ impl BlockStep {
                 Inner::Dense { m: sub(m), c: sub(c) }
             }
         };
-        Ok(BlockStep {
-            nb,
-            ni: nk,
-            a01: self.a01,
-            h: packed(&hk),
-            w: w.as_slice().to_vec(),
-            mb,
-            cb,
-            ab,
-            s: sm.as_slice().to_vec(),
-            a_bb: self.a_bb.clone(),
-            inner,
-        })
+        Ok(BlockStep::of(hk, &a_kb, a_bb, self.a01, [mb, cb, ab], inner))
     }
 
     /// Whether it was made for the step (a0, a1).
