@@ -8,16 +8,19 @@ use crate::fe::layout::Layout;
 use crate::fe::low_rank::LowRank;
 use crate::fe::modal_damping::modal_damping;
 use crate::spec::{DampingFit, ModelSpec};
+use std::sync::Arc;
 
-/// Compressed sparse column matrix (symmetric matrices stored in full) for matvecs.
+/// Compressed sparse column matrix (symmetric matrices stored in full) for matvecs. Its indices
+/// are u32, and shared between matrices of one pattern
+/// (`share_pattern`: K and M of the infrastructure): on 256 × 30 m spans (130 278 DOFs, about a
+/// million entries in each of K, M and C) usize indices held 12 MB more for the whole run and
+/// M's own copy of K's pattern 4 MB, against peak memory ≤ the records + 150 MB (issue 33).
+/// Read a column with `col`.
 #[derive(Debug, Clone)]
-/// A sparse matrix by columns. Its indices are u32: on 256 × 30 m spans (130 278 DOFs, about a
-/// million entries in each of K, M and C) usize indices held 12 MB more for the whole run,
-/// against peak memory ≤ the records + 150 MB (issue 33). Read a column with `col`.
 pub struct Csc {
     pub n: usize,
-    pub col_ptr: Vec<u32>,
-    pub row_idx: Vec<u32>,
+    pub col_ptr: Arc<[u32]>,
+    pub row_idx: Arc<[u32]>,
     pub val: Vec<f64>,
 }
 
@@ -67,7 +70,15 @@ impl Csc {
         for j in 0..n {
             col_ptr[j + 1] += col_ptr[j];
         }
-        Csc { n, col_ptr, row_idx, val }
+        Csc { n, col_ptr: col_ptr.into(), row_idx: row_idx.into(), val }
+    }
+
+    /// Hold `other`'s pattern instead of an equal copy of it (nothing changes when they differ).
+    pub fn share_pattern(&mut self, other: &Csc) {
+        if self.n == other.n && self.col_ptr == other.col_ptr && self.row_idx == other.row_idx {
+            self.col_ptr = other.col_ptr.clone();
+            self.row_idx = other.row_idx.clone();
+        }
     }
 
     /// A matrix of order n from its columns' entries (rows ascending within each): col_ptr
@@ -246,16 +257,11 @@ pub fn assemble_parts(spec: &ModelSpec, lay: &Layout, deck: &Deck, parts: Parts)
             }
         }
     }
-    Ok(Infrastructure {
-        m: Csc::from_triplets(n, &tm),
-        c: Csc::from_triplets(n, &tc),
-        k: Csc::from_triplets(n, &tk),
-        deck_omegas,
-        deck_rayleigh,
-        deck_modal_modes,
-        c_low_rank,
-        rail_rayleigh,
-    })
+    let k = Csc::from_triplets(n, &tk);
+    let (mut m, mut c) = (Csc::from_triplets(n, &tm), Csc::from_triplets(n, &tc));
+    m.share_pattern(&k);
+    c.share_pattern(&k);
+    Ok(Infrastructure { m, c, k, deck_omegas, deck_rayleigh, deck_modal_modes, c_low_rank, rail_rayleigh })
 }
 
 /// The mass per length (kg/m) deck `d`'s damping is fitted with (`DampingFit`): the Rayleigh
@@ -321,6 +327,20 @@ mod tests {
             assert!(((a / w + b * w) / 2.0 - 0.02).abs() < 1e-12);
         }
         assert_eq!(rayleigh(0.0, w1, w2), (0.0, 0.0));
+    }
+
+    #[test]
+    fn matrices_of_one_pattern_share_it_and_others_keep_their_own() {
+        let t = |v: f64| vec![(0usize, 0usize, 2.0 * v), (1, 0, -v), (0, 1, -v), (1, 1, v), (2, 2, 3.0)];
+        let k = Csc::from_triplets(3, &t(1.0));
+        let mut m = Csc::from_triplets(3, &t(0.5));
+        m.share_pattern(&k);
+        assert!(Arc::ptr_eq(&m.row_idx, &k.row_idx) && Arc::ptr_eq(&m.col_ptr, &k.col_ptr));
+        assert_eq!(m.col(0).collect::<Vec<_>>(), vec![(0, 1.0), (1, -0.5)]);
+        let mut c = Csc::from_triplets(3, &[(2, 2, 1.0)]);
+        c.share_pattern(&k);
+        assert!(!Arc::ptr_eq(&c.row_idx, &k.row_idx));
+        assert_eq!((c.col(0).count(), c.col(2).collect::<Vec<_>>()), (0, vec![(2, 1.0)]));
     }
 
     #[test]

@@ -39,7 +39,7 @@ fn bits(x: &[f64]) -> Vec<u64> {
 
 impl MatrixBits {
     fn of(c: &Csc) -> MatrixBits {
-        MatrixBits { n: c.n, col_ptr: c.col_ptr.clone(), row_idx: c.row_idx.clone(), val: bits(&c.val) }
+        MatrixBits { n: c.n, col_ptr: c.col_ptr.to_vec(), row_idx: c.row_idx.to_vec(), val: bits(&c.val) }
     }
 }
 

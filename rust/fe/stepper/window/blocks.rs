@@ -185,7 +185,8 @@ fn close(a: (&[u32], &[u32], &[f64]), b: (&[u32], &[u32], &[f64]), tol: f64) -> 
 
 impl Signature {
     pub(super) fn of(mats: &[&Csc], lr: &LowRank) -> Signature {
-        let m = mats.iter().map(|c| (c.n, c.col_ptr.clone(), c.row_idx.clone(), c.val.clone(), amax(&c.val))).collect();
+        let m =
+            mats.iter().map(|c| (c.n, c.col_ptr.to_vec(), c.row_idx.to_vec(), c.val.clone(), amax(&c.val))).collect();
         let mut pattern = vec![lr.terms.len()];
         let mut vals = Vec::new();
         for t in &lr.terms {
