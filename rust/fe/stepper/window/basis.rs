@@ -41,8 +41,11 @@ pub(super) const JOIN_SHARE: f64 = 0.1;
 /// is further from it than this (rounding: the eigenvectors' orthonormality, ~1e-13).
 const MODE_MASS_SNAP: f64 = 1e-9;
 /// ... and Φᵀ K_II Φ is set to its diagonal Ω² when no other entry exceeds this fraction of its
-/// largest (rounding: ~1e-15 of it; Φ is K_II-orthogonal).
-const MODE_STIFFNESS_SNAP: f64 = 1e-9;
+/// largest: Φ is K_II-orthogonal, the rest is rounding, relative to the block's norm (measured
+/// 1.8e-15 and 2.0e-15 on the seed's 30 m deck block, 496 modes, and on a 3-span continuous
+/// unit's, 1 494); the largest entry it could zero, next to a0 ≥ 4/dt² in Â, is 1e-6 of it
+/// (Ω² to 1e12 at dt ≤ 2 ms).
+const MODE_STIFFNESS_SNAP: f64 = 1e-12;
 
 /// A block's Craig–Bampton basis and its reduced matrices.
 pub(super) struct Reduced {

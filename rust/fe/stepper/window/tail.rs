@@ -54,7 +54,8 @@ pub(super) struct Joined {
     /// The global DOFs its deck's probes read, and the rows of T on them.
     pub(super) probe_dofs: Vec<usize>,
     probe_t: DMatrix<f64>,
-    /// Its condensed step (tail/system.rs), made again when it leaves out modes.
+    /// Its condensed step (tail/system.rs): made at the first `rebuild` after it joins, and
+    /// from the one it had (`BlockStep::without`) when it leaves out modes.
     step: Option<Rc<BlockStep>>,
 }
 
@@ -172,7 +173,8 @@ impl Tail {
                     b.a_before = (&b.probe_t * ya_b).iter().copied().collect();
                 }
                 b.keep = kept.iter().map(|&i| b.keep[i]).collect();
-                // Its condensed step without the modes left out (out: among the modes, from nb).
+                // Its condensed step without the modes left out (out: among the modes, from nb);
+                // made anew at the next `rebuild` if that fails (H_OO not positive definite).
                 let out_modes: Vec<usize> = out.iter().map(|&i| i - nb).collect();
                 b.step = b.step.as_ref().and_then(|s| s.without(&out_modes).ok()).map(Rc::new);
                 b.probe_t = DMatrix::from_fn(b.probe_dofs.len(), kept.len(), |r, j| b.probe_t[(r, kept[j])]);
@@ -474,9 +476,9 @@ pub(super) fn mass_solve(m: &DMatrix<f64>, idx: &[usize], nb: usize, r: DVector<
         return mb.cholesky().map(|ch| ch.solve(&r));
     }
     let b = DMatrix::from_fn(nb, s - nb, |i, j| m[(idx[i], idx[nb + j])]);
-    let a = DMatrix::from_fn(nb, nb, |i, j| m[(idx[i], idx[j])]) - &b * b.transpose();
+    let schur = DMatrix::from_fn(nb, nb, |i, j| m[(idx[i], idx[j])]) - &b * b.transpose();
     let (rb, re) = (r.rows(0, nb).into_owned(), r.rows(nb, s - nb).into_owned());
-    let db = a.cholesky()?.solve(&(rb - &b * &re));
+    let db = schur.cholesky()?.solve(&(rb - &b * &re));
     let de = re - b.transpose() * &db;
     Some(DVector::from_iterator(s, db.iter().chain(de.iter()).copied()))
 }

@@ -247,6 +247,9 @@ fn a_block_without_modes_left_out_is_the_block_made_anew() {
             sys.gather_solve(&q1, &q2, &mut y);
             y
         };
+        // A block made for another step is refused, not stepped with the wrong a1.
+        let other = BlockStep::new(&BlockMats { nb, keep: &keep, kmc: [&d[0], &d[1], &d[2]] }, a0, 2.0 * a1).unwrap();
+        assert!(TailSystem::new(n, vec![(0, Rc::new(other))], &[], a0, a1).is_err());
         let (ya, yd) = (solve(anew), solve(down));
         let amax = ya.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         // A Schur complement of an inverse against a new inverse (Â's condition ~50): rounding.

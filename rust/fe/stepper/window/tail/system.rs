@@ -64,7 +64,7 @@ pub(in crate::fe::stepper::window) struct BlockStep {
     cb: Vec<f64>,
     ab: Vec<f64>,
     /// S = Â_BB − Â_BI W and Â_BB (nb × nb by columns).
-    s: Vec<f64>,
+    schur: Vec<f64>,
     a_bb: Vec<f64>,
     inner: Inner,
 }
@@ -153,7 +153,7 @@ impl BlockStep {
             mb,
             cb,
             ab,
-            s: sm.as_slice().to_vec(),
+            schur: sm.as_slice().to_vec(),
             a_bb: a_bb.as_slice().to_vec(),
             inner,
         }
@@ -251,8 +251,8 @@ fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut 
                 }
             }
             Inner::Dense { m, c } => {
-                sym_mul_add(m, ni, q1i, t);
-                sym_mul_add(c, ni, q2i, t);
+                sym_mul_add(m, q1i, t);
+                sym_mul_add(c, q2i, t);
             }
         }
         // M_IB q₁_B + C_IB q₂_B: the boundary rows' interior entries, as columns.
@@ -273,7 +273,7 @@ fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut 
     } else {
         xi.iter_mut().for_each(|x| *x = 0.0);
     }
-    sym_mul_add(&b.h, ni, t, xi);
+    sym_mul_add(&b.h, t, xi);
     for (j, x) in xb.iter_mut().enumerate() {
         *x -= dot(&b.ab[j * ni..(j + 1) * ni], xi);
     }
@@ -290,15 +290,15 @@ fn back_kernel(b: &BlockStep, xb: &[f64], xi: &mut [f64]) {
     }
 }
 
-/// y += A q, A symmetric stored as `Dense::m`: column by column of the lower triangle, column
-/// j below the diagonal adds its entries times q(j) to the rows below (axpy) and its entries
-/// times q of those rows to row j (the upper triangle's row j: a dot product, eight partial
-/// sums in a fixed order); columns from `full` on hold their diagonal only.
+/// y += A q, A symmetric and packed (`packed`: the lower triangle by columns): column by column,
+/// column j below the diagonal adds its entries times q(j) to the rows below (axpy) and its
+/// entries times q of those rows to row j (the upper triangle's row j: a dot product, eight
+/// partial sums in a fixed order).
 #[inline(always)]
-fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
+fn sym_mul_add(a: &[f64], q: &[f64], y: &mut [f64]) {
     let s = q.len();
     let mut p = 0;
-    for j in 0..full {
+    for j in 0..s {
         let len = s - j;
         let col = &a[p..p + len];
         p += len;
@@ -309,9 +309,6 @@ fn sym_mul_add(a: &[f64], full: usize, q: &[f64], y: &mut [f64]) {
             *yi += ai * qj;
         }
         y[j] += col[0] * qj + up;
-    }
-    for ((yj, aj), qj) in y[full..].iter_mut().zip(&a[p..]).zip(&q[full..]) {
-        *yj += aj * qj;
     }
 }
 
@@ -369,6 +366,13 @@ impl TailSystem {
         a1: f64,
     ) -> Result<TailSystem> {
         assert_eq!(blocks.iter().map(|b| b.1.size()).sum::<usize>(), n, "the tail's blocks cover its coordinates");
+        // The couplings and the interior's q₂/a1 are the step (a0, a1) the blocks were made for.
+        if let Some((_, b)) = blocks.iter().find(|b| !b.1.is_for(a0, a1)) {
+            return Err(TtbiError::Factorization(format!(
+                "the moving window's reduced tail: a block made for the step (a0, a1) = {:?}, not ({a0:e}, {a1:e})",
+                b.a01
+            )));
+        }
         // The boundary system's order: every block's boundary, block by block.
         let mut bnd = Vec::new();
         let mut first = Vec::new();
@@ -402,7 +406,7 @@ impl TailSystem {
             for j in 0..b.nb {
                 for i in j..b.nb {
                     let (pi, pj) = (pos[off + i], pos[off + j]);
-                    l[row_ptr[pi] + pj - first[pi]] += b.s[j * b.nb + i];
+                    l[row_ptr[pi] + pj - first[pi]] += b.schur[j * b.nb + i];
                 }
             }
         }
