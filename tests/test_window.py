@@ -81,6 +81,9 @@ def test_sixteen_spans_in_the_window_agree_with_the_full_model():
     assert w["jumps"] > 0 and w["max_window_dofs"] <= auto.n_dof and 0.0 <= w["estimated_error"] < 1e-4
     assert w["decks_continued"] == 15 and "coupled reduced tail" in w["note"] and w["mode_sets_reused"] >= 12
     assert w["factors_reused"] > 0 and 0 < w["max_tail_coords"] and w["tail_projection_error"] <= w["estimated_error"]
+    # Tail blocks leave out modes as they decay (their steps then downdated, tail/system.rs), so the
+    # comparison below covers that path too (measured: 2 181 modes left out).
+    assert w["modes_pruned"] > 100
     assert off.attrs["window"]["used"] is False
     pa, po = dict(_peaks(auto.summary())), dict(_peaks(off.summary()))
     assert pa.keys() == po.keys() and len(po) >= 16 * 2 + 4
