@@ -3,9 +3,8 @@
 //! coupled only through a few entries between their boundary coordinates. Each block's modes are
 //! condensed onto its boundary (static condensation of the step's effective matrix
 //! Â = K + a0 M + a1 C): per block H = Â_II⁻¹ (explicit, symmetric, packed), W = H Â_IB and
-//! S = Â_BB − Â_BI W;
-//! the boundary coordinates of all blocks form a small envelope (profile) system of the S's and
-//! the couplings, factored LLᵀ. A solve is then, per block, one product by H (a single pass over
+//! S = Â_BB − Â_BI W. The boundary coordinates of all blocks form a small envelope (profile)
+//! system of the S's and the couplings, factored LLᵀ. A solve is then, per block, one product by H (a single pass over
 //! it, the block's data together in cache), the boundary system, and x_I = H r_I − W x_B.
 //!
 //! The step's right-hand side M q₁ + C q₂ need not be formed among a block's modes: there M = I
