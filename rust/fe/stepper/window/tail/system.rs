@@ -19,7 +19,9 @@ use std::rc::Rc;
 use nalgebra::DMatrix;
 
 use crate::error::{Result, TtbiError};
-use crate::fe::simd::multiversion;
+use crate::fe::lanes::dot;
+use crate::fe::packed::{packed, sym_mul_add, unpacked};
+use crate::fe::simd::{multiversion, Isa};
 
 /// A coupling between two tail coordinates of different blocks: (row, col, K, M, C entries).
 pub(in crate::fe::stepper::window) type Coupling = (usize, usize, f64, f64, f64);
@@ -66,24 +68,6 @@ pub(in crate::fe::stepper::window) struct BlockStep {
     schur: Vec<f64>,
     a_bb: Vec<f64>,
     inner: Inner,
-}
-
-fn packed(a: &DMatrix<f64>) -> Vec<f64> {
-    let n = a.nrows();
-    (0..n).flat_map(|j| (j..n).map(move |i| (i, j))).map(|(i, j)| a[(i, j)]).collect()
-}
-
-/// The symmetric matrix of order n whose lower triangle `packed` holds.
-fn unpacked(a: &[f64], n: usize) -> DMatrix<f64> {
-    let mut m = DMatrix::zeros(n, n);
-    let mut p = 0;
-    for j in 0..n {
-        for i in j..n {
-            (m[(i, j)], m[(j, i)]) = (a[p], a[p]);
-            p += 1;
-        }
-    }
-    m
 }
 
 impl BlockStep {
@@ -227,16 +211,17 @@ pub(in crate::fe::stepper::window) struct TailSystem {
     t: Vec<f64>,
 }
 
-multiversion! { fn interior_isa<>(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) => interior_kernel }
-multiversion! { fn solve_isa<>(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) => solve_kernel }
+multiversion! { fn interior_isa<>(kernels: Isa, b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) => interior_kernel }
+multiversion! { fn solve_isa<>(kernels: Isa, l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) => solve_kernel }
 multiversion! { fn back_isa<>(b: &BlockStep, xb: &[f64], xi: &mut [f64]) => back_kernel }
 
 /// One block's interior solve g_I = Â_II⁻¹ r_I and its boundary rows' right-hand side condensed,
 /// in place in the block's slice x (on entry the extra right-hand side; on exit g_I in the
 /// interior and r_B − Â_BI g_I on the boundary); with q = (q₁, q₂) of the block's coordinates
-/// the right-hand side M q₁ + C q₂ added (`Inner`). t: scratch of ni.
+/// the right-hand side M q₁ + C q₂ added (`Inner`). t: scratch of ni; `kernels`: the ISA of the
+/// packed products and the dot products (packed.rs, lanes.rs).
 #[inline(always)]
-fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) {
+fn interior_kernel(kernels: Isa, b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut [f64], x: &mut [f64]) {
     let (nb, ni, s) = (b.nb, b.ni, b.nb + b.ni);
     let (xb, xi) = x.split_at_mut(nb);
     t.copy_from_slice(xi);
@@ -250,8 +235,8 @@ fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut 
                 }
             }
             Inner::Dense { m, c } => {
-                sym_mul_add(m, q1i, t);
-                sym_mul_add(c, q2i, t);
+                sym_mul_add(kernels, m, q1i, t);
+                sym_mul_add(kernels, c, q2i, t);
             }
         }
         // M_IB q₁_B + C_IB q₂_B: the boundary rows' interior entries, as columns.
@@ -263,7 +248,7 @@ fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut 
             }
         }
         for (j, x) in xb.iter_mut().enumerate() {
-            *x += dot(&b.mb[j * s..(j + 1) * s], q1) + dot(&b.cb[j * s..(j + 1) * s], q2);
+            *x += dot(kernels, &b.mb[j * s..(j + 1) * s], q1) + dot(kernels, &b.cb[j * s..(j + 1) * s], q2);
         }
         match &b.inner {
             Inner::Diagonal { .. } => xi.iter_mut().zip(q2i).for_each(|(x, q)| *x = q / a1),
@@ -272,9 +257,9 @@ fn interior_kernel(b: &BlockStep, a1: f64, q: Option<(&[f64], &[f64])>, t: &mut 
     } else {
         xi.iter_mut().for_each(|x| *x = 0.0);
     }
-    sym_mul_add(&b.h, t, xi);
+    sym_mul_add(kernels, &b.h, t, xi);
     for (j, x) in xb.iter_mut().enumerate() {
-        *x -= dot(&b.ab[j * ni..(j + 1) * ni], xi);
+        *x -= dot(kernels, &b.ab[j * ni..(j + 1) * ni], xi);
     }
 }
 
@@ -289,59 +274,15 @@ fn back_kernel(b: &BlockStep, xb: &[f64], xi: &mut [f64]) {
     }
 }
 
-/// y += A q, A symmetric and packed (`packed`: the lower triangle by columns): column by column,
-/// column j below the diagonal adds its entries times q(j) to the rows below (axpy) and its
-/// entries times q of those rows to row j (the upper triangle's row j: a dot product, eight
-/// partial sums in a fixed order).
+/// x ← (L Lᵀ)⁻¹ x: forward by rows (dot products, with the lanes of `kernels`), backward by rows
+/// of L (axpys).
 #[inline(always)]
-fn sym_mul_add(a: &[f64], q: &[f64], y: &mut [f64]) {
-    let s = q.len();
-    let mut p = 0;
-    for j in 0..s {
-        let len = s - j;
-        let col = &a[p..p + len];
-        p += len;
-        let (below, qb) = (&col[1..], &q[j + 1..]);
-        let up = dot(below, qb);
-        let qj = q[j];
-        for (yi, ai) in y[j + 1..].iter_mut().zip(below) {
-            *yi += ai * qj;
-        }
-        y[j] += col[0] * qj + up;
-    }
-}
-
-/// a · b with eight partial sums (a fixed order: the same bits on every ISA), added as the halves
-/// of a vector of eight are: (0 + 4, 2 + 6) then (1 + 5, 3 + 7). Summed as (0 + 4) + (1 + 5) first,
-/// the compiler paired lanes 0 and 2 and shuffled every load to do so (the product by H, perf on
-/// 64 × 30 m: 19.6 → 16.9 % of the passage).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len();
-    let b = &b[..n];
-    let mut acc = [0.0f64; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for w in 0..8 {
-            acc[w] += x[w] * y[w];
-        }
-    }
-    let mut s = ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]));
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
-    }
-    s
-}
-
-/// x ← (L Lᵀ)⁻¹ x: forward by rows (dot products), backward by rows of L (axpys).
-#[inline(always)]
-fn solve_kernel(l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) {
+fn solve_kernel(kernels: Isa, l: &[f64], row_ptr: &[usize], first: &[usize], x: &mut [f64]) {
     let n = first.len();
     for p in 0..n {
         let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
         let len = p - f;
-        x[p] = (x[p] - dot(&r[..len], &x[f..p])) / r[len];
+        x[p] = (x[p] - dot(kernels, &r[..len], &x[f..p])) / r[len];
     }
     for p in (0..n).rev() {
         let (f, r) = (first[p], &l[row_ptr[p]..row_ptr[p + 1]]);
@@ -401,6 +342,7 @@ impl TailSystem {
             row_ptr[p + 1] = row_ptr[p] + p - first[p] + 1;
         }
         let mut l = vec![0.0; row_ptr[nbs]];
+        let isa = crate::fe::simd::isa();
         for (off, b) in &blocks {
             for j in 0..b.nb {
                 for i in j..b.nb {
@@ -423,12 +365,12 @@ impl TailSystem {
             for j in fp..p {
                 let f = fp.max(first[j]);
                 let (rp, rj) = (row_ptr[p], row_ptr[j]);
-                let s = dot(&l[rp + f - fp..rp + j - fp], &l[rj + f - first[j]..rj + j - first[j]]);
+                let s = dot(isa, &l[rp + f - fp..rp + j - fp], &l[rj + f - first[j]..rj + j - first[j]]);
                 let djj = l[rj + j - first[j]];
                 l[rp + j - fp] = (l[rp + j - fp] - s) / djj;
             }
             let rp = row_ptr[p];
-            let d = l[rp + p - fp] - dot(&l[rp..rp + p - fp], &l[rp..rp + p - fp]);
+            let d = l[rp + p - fp] - dot(isa, &l[rp..rp + p - fp], &l[rp..rp + p - fp]);
             if !(d > 0.0 && d.is_finite()) {
                 return Err(TtbiError::Factorization(format!(
                     "the moving window's reduced tail K + a0 M + a1 C is not positive definite (pivot {d:e} at coordinate {})",
@@ -458,7 +400,7 @@ impl TailSystem {
         for (off, b) in &self.blocks {
             let r = *off..off + b.size();
             let qb = q.map(|(q1, q2)| (&q1[r.clone()], &q2[r.clone()]));
-            interior_isa(isa, b, self.a1, qb, &mut self.t[..b.ni], &mut x[r]);
+            interior_isa(isa, isa, b, self.a1, qb, &mut self.t[..b.ni], &mut x[r]);
         }
         for (w, &c) in self.work.iter_mut().zip(&self.bnd) {
             *w = x[c];
@@ -468,7 +410,7 @@ impl TailSystem {
                 self.work[pr] += m * q1[c] + cc * q2[c];
             }
         }
-        solve_isa(isa, &self.l, &self.row_ptr, &self.first, &mut self.work);
+        solve_isa(isa, isa, &self.l, &self.row_ptr, &self.first, &mut self.work);
         for (w, &c) in self.work.iter().zip(&self.bnd) {
             x[c] = *w;
         }
