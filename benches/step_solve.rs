@@ -10,7 +10,8 @@
 //! fused walk and the correction, its rows in factor order and interleaved (substitution_order.rs).
 //!
 //!     cargo bench --profile fast --bench step_solve     # (cargo test --bench step_solve: a smoke run)
-use std::time::Instant;
+#[path = "common/timing.rs"]
+mod timing;
 
 use _core::fe::assembly::Csc;
 use _core::fe::low_rank::EffectiveFactor;
@@ -19,6 +20,7 @@ use _core::fe::sparse::Cholesky;
 use _core::fe::step_solve::StepSolve;
 use _core::fe::stepper::{effective_triplets, newmark_of};
 use _core::{Model, ModelSpec};
+use timing::best_in_blocks;
 
 fn best_us(f: impl FnMut()) -> f64 {
     best_in_blocks(30, 200, f)
@@ -28,21 +30,6 @@ fn best_us(f: impl FnMut()) -> f64 {
 /// best of 400 such blocks is one the scheduler did not interrupt.
 fn best_short_us(f: impl FnMut()) -> f64 {
     best_in_blocks(400, 10, f)
-}
-
-/// The least time per call (µs) over `blocks` blocks of `calls` calls each; `cargo test
-/// --all-targets` runs this once as a smoke test (no --bench argument: 1 block of 2 calls).
-fn best_in_blocks(blocks: usize, calls: usize, mut f: impl FnMut()) -> f64 {
-    let (blocks, calls) = if std::env::args().any(|a| a == "--bench") { (blocks, calls) } else { (1, 2) };
-    let mut best = f64::INFINITY;
-    for _ in 0..blocks {
-        let t0 = Instant::now();
-        for _ in 0..calls {
-            f();
-        }
-        best = best.min(t0.elapsed().as_secs_f64() / calls as f64);
-    }
-    best * 1e6
 }
 
 fn load(name: &str) -> Model {
