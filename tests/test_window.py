@@ -80,6 +80,9 @@ def test_sixteen_spans_in_the_window_agree_with_the_full_model():
     assert w["used"] is True and w["mode"] == "auto" and w["ahead_m"] >= 59.9 and w["behind_m"] >= 30.0
     assert w["jumps"] > 0 and w["max_window_dofs"] <= auto.n_dof and 0.0 <= w["estimated_error"] < 1e-4
     assert w["decks_continued"] == 15 and "coupled reduced tail" in w["note"] and w["mode_sets_reused"] >= 12
+    # The note states the margin ahead as run (the least seen, 60 m here), not the rule's 30 m
+    # beyond the far end of the deck under the front axle.
+    assert f"at least {np.floor(10 * w['ahead_m']) / 10:.1f} m ahead of the front axle" in w["note"], w["note"]
     assert w["factors_reused"] > 0 and 0 < w["max_tail_coords"] and w["tail_projection_error"] <= w["estimated_error"]
     # Tail blocks leave out modes as they decay (their steps then downdated, tail/system.rs), so the
     # comparison below covers that path too (measured: 2 181 modes left out).

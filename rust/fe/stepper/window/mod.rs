@@ -418,8 +418,8 @@ impl<'a> WindowRun<'a> {
         self.info.ahead_m = if self.ahead_seen.is_finite() { self.ahead_seen } else { self.ahead_m };
         self.info.behind_m = if self.behind_seen.is_finite() { self.behind_seen } else { self.behind_m };
         self.info.note = format!(
-            "a moving window of whole decks, at least {} m ahead of the front axle; decks leave it at the rear {} m behind the rear axle into a coupled reduced tail (Craig-Bampton: the rail at the cuts physical, fixed-interface modes of least reach left out within {:e} of every probe's peak, what was left out aged as it decays), stepped with the window and dropped at its far end once quiet",
-            self.ahead_m, self.behind_m, basis::TAIL_MODE_TOL
+            "a moving window of whole decks, at least {:.1} m ahead of the front axle (a deck enters once it starts within {} m beyond the far end of the deck the front axle is on); decks leave it at the rear {} m behind the rear axle into a coupled reduced tail (Craig-Bampton: the rail at the cuts physical, fixed-interface modes of least reach left out within {:e} of every probe's peak, what was left out aged as it decays), stepped with the window and dropped at its far end once quiet",
+            (self.info.ahead_m * 10.0).floor() / 10.0, self.ahead_m, self.behind_m, basis::TAIL_MODE_TOL
         );
         let info = self.info.clone();
         let mut out = self.member.into_output(&self.shared, t_loop.elapsed().as_secs_f64(), 1);
