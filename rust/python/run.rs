@@ -145,6 +145,7 @@ fn output_dict<'py>(py: Python<'py>, mut out: RunOutput) -> PyResult<Bound<'py, 
             ("max_modes_kept", w.max_modes_kept),
             ("max_tail_coords", w.max_tail_coords),
             ("modes_pruned", w.modes_pruned),
+            ("columns_kept_at_jumps", w.columns_kept_at_jumps),
         ] {
             wd.set_item(k, v)?;
         }

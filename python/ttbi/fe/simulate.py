@@ -275,7 +275,8 @@ def prepare(case: Case, streamed: bool = False):
 # What the core's window report carries besides the public keys (counts of what the window did).
 WINDOW_DETAILS = ("jumps", "factors_built", "factors_reused", "mode_sets_built", "mode_sets_reused",
                   "decks_continued", "decks_settled", "max_continued", "max_window_dofs", "max_modes_kept",
-                  "max_tail_coords", "modes_pruned", "ahead_static_ratio", "rear_cut_force_ratio", "tail_projection_error")
+                  "max_tail_coords", "modes_pruned", "columns_kept_at_jumps", "ahead_static_ratio", "rear_cut_force_ratio",
+                  "tail_projection_error")
 
 
 def window_args(case: Case) -> tuple:

@@ -16,6 +16,10 @@ use crate::fe::low_rank::EffectiveFactor;
 pub(super) const PREFETCH: usize = 8;
 /// How far ahead (in surface elements) a batch looks for missing columns.
 const PREFETCH_ELEMENTS: usize = 16;
+/// A column kept across a jump of the moving window (`rebase`) ends at least this many rows
+/// inside the window's new ends: the rows next to a cut are those the jump changes (the rail
+/// node at the rear cut couples to the tail, the front cut's node to the block that entered).
+const KEEP_GUARD_ROWS: usize = 2 * ROW_BLOCK;
 
 /// A column of K̂_I⁻¹ truncated to the window where it exceeds `tol` × its peak.
 pub(super) struct Column {
@@ -53,6 +57,8 @@ pub(super) struct ColumnCache {
     off: usize,
     pub(super) computed: usize,
     pub(super) max_live: usize,
+    /// Columns kept across the moving window's jumps (`rebase`) instead of computed again.
+    pub(super) kept_at_jumps: usize,
 }
 
 impl ColumnCache {
@@ -70,6 +76,7 @@ impl ColumnCache {
             off: 0,
             computed: 0,
             max_live: 0,
+            kept_at_jumps: 0,
         }
     }
     /// Drop every column and solve from now on for the rows off..off + rows (a moving window's
@@ -88,6 +95,49 @@ impl ColumnCache {
         self.scratch.clear();
         self.scratch.resize(rows, 0.0);
         self.scratch.shrink_to_fit();
+    }
+
+    /// Solve from now on for the rows off..off + rows (the moving window after a jump), keeping
+    /// the columns whose rows lie inside both the old rows and these, at least
+    /// `KEEP_GUARD_ROWS` from either end of each: the
+    /// new matrix differs from the old one only at the window's cuts (a block entered ahead,
+    /// blocks left into the tail behind, the tail's coupling at the rear cut rows), where such
+    /// a column is below `tol` × its peak (it was truncated before reaching them), so the new
+    /// matrix's column differs from it by rounding and `tol`-sized terms only. The others are
+    /// dropped and computed again when a wheel needs them. Measured (the seed train at 80 km/h,
+    /// one record in 10): on 16 × 30 m the columns computed 20 120 → 4 602 (the full model's
+    /// 4 614), 15 947 kept over 33 jumps; on 64 × 30 m their solves and truncation 9.6 → 2.7 %
+    /// of the passage (perf). Window histories move by ≤ 4.4e-8 of their peaks (the tail's
+    /// pruning decisions follow the last bits), against the full model not at all.
+    pub(super) fn rebase(&mut self, off: usize, rows: usize) {
+        // Inside both the old rows and the new ones: a column that reached the old window's
+        // cut was shaped by it (the rows beyond were held at zero), wherever the new one is.
+        let old_off = self.off;
+        let (lo, hi) = (off.max(old_off), (off + rows).min(old_off + self.scratch.len()));
+        let (lo_ok, hi_ok) = (lo + KEEP_GUARD_ROWS, hi.saturating_sub(KEEP_GUARD_ROWS));
+        let mut kept: Vec<(usize, Column)> = Vec::new();
+        for (i, c) in self.cols.iter_mut().enumerate() {
+            let Some(c) = c.take() else { continue };
+            let d = old_off + i;
+            if c.lo >= lo_ok && c.lo + c.val.len() <= hi_ok && d >= off && d < off + rows {
+                kept.push((d, c));
+            } else {
+                self.pool.push(c.val);
+            }
+        }
+        self.order.clear();
+        self.off = off;
+        self.cols.clear();
+        self.cols.resize_with(rows, || None);
+        self.cols.shrink_to_fit();
+        self.scratch.clear();
+        self.scratch.resize(rows, 0.0);
+        self.scratch.shrink_to_fit();
+        self.kept_at_jumps += kept.len();
+        for (d, c) in kept {
+            self.order.push(Reverse((order_key(self.dof_x[d]), d)));
+            self.cols[d - off] = Some(c);
+        }
     }
 
     /// Whether DOF d is one of the rows the factor solves for and has no column yet.
@@ -254,6 +304,30 @@ mod tests {
     /// A beam-like chain: 2 DOFs per node, every element coupling its 4 DOFs (SPD: diagonally dominant).
     fn chain(nodes: usize) -> (Vec<SurfaceElement>, EffectiveFactor, Vec<f64>) {
         let n = 2 * nodes;
+        let t = chain_triplets(nodes);
+        let surface = (0..nodes - 1)
+            .map(|e| SurfaceElement {
+                x0: e as f64,
+                length: 1.0,
+                dofs: [Some(2 * e), Some(2 * e + 1), Some(2 * e + 2), Some(2 * e + 3)],
+            })
+            .collect();
+        let dof_x = (0..n).map(|i| (i / 2) as f64).collect();
+        (surface, EffectiveFactor::new(n, &t, &LowRank::default(), 0.0, "test").unwrap(), dof_x)
+    }
+
+    /// The factor of the chain's principal submatrix on rows lo..hi (a moving window's).
+    fn window_of_chain(nodes: usize, lo: usize, hi: usize) -> EffectiveFactor {
+        let t: Vec<_> = chain_triplets(nodes)
+            .into_iter()
+            .filter(|&(i, j, _)| (lo..hi).contains(&i) && (lo..hi).contains(&j))
+            .map(|(i, j, v)| (i - lo, j - lo, v))
+            .collect();
+        EffectiveFactor::new(hi - lo, &t, &LowRank::default(), 0.0, "test window").unwrap()
+    }
+
+    fn chain_triplets(nodes: usize) -> Vec<(usize, usize, f64)> {
+        let n = 2 * nodes;
         let mut t = Vec::new();
         for i in 0..n {
             t.push((i, i, 10.0 + (i % 3) as f64));
@@ -267,15 +341,54 @@ mod tests {
                 }
             }
         }
-        let surface = (0..nodes - 1)
-            .map(|e| SurfaceElement {
-                x0: e as f64,
-                length: 1.0,
-                dofs: [Some(2 * e), Some(2 * e + 1), Some(2 * e + 2), Some(2 * e + 3)],
-            })
-            .collect();
-        let dof_x = (0..n).map(|i| (i / 2) as f64).collect();
-        (surface, EffectiveFactor::new(n, &t, &LowRank::default(), 0.0, "test").unwrap(), dof_x)
+        t
+    }
+
+    /// A jump of the window from rows 0..300 to 100..400 of a 400-DOF chain: the columns computed
+    /// in the first window whose rows lie inside both (16 rows from their ends) are kept,
+    /// and each is the second window's own column, computed anew by a fresh cache, to 1e-12 of
+    /// its peak (they differ by rounding and entries below the 1e-13 truncation); the others
+    /// are dropped and computed again; the kept ones are evicted in order of x as before.
+    #[test]
+    fn a_jump_keeps_the_columns_inside_the_new_window_and_they_are_its_own() {
+        let (_, _, dof_x) = chain(200);
+        let (mut fa, mut fb) = (window_of_chain(200, 0, 300), window_of_chain(200, 100, 400));
+        let mut cache = ColumnCache::new(&dof_x, 1e-13);
+        cache.reset(0, 300);
+        let inside: Vec<usize> = (190..210).collect();
+        let near_rear = [100, 101, 104];
+        let near_front = [290, 296, 299];
+        for &d in inside.iter().chain(&near_rear).chain(&near_front) {
+            cache.ensure(d, &mut fa);
+        }
+        // Each column's rows: those kept end 16 rows inside 100..300, the others reach a cut (the
+        // new rear one, or the old front one: shaped by it, not the new window's column).
+        for &d in &inside {
+            let c = cache.get(d);
+            assert!(c.lo >= 116 && c.lo + c.val.len() <= 284, "DOF {d}: rows {}..{}", c.lo, c.lo + c.val.len());
+        }
+        cache.rebase(100, 300);
+        assert_eq!(cache.kept_at_jumps, inside.len());
+        let mut fresh = ColumnCache::new(&dof_x, 1e-13);
+        fresh.reset(100, 300);
+        for &d in &inside {
+            assert!(!cache.missing(d), "DOF {d} kept");
+            fresh.ensure(d, &mut fb);
+            let (kept, own) = (cache.get(d), fresh.get(d));
+            let peak = own.val.iter().fold(0.0f64, |p, v| p.max(v.abs()));
+            for r in own.lo.min(kept.lo)..(own.lo + own.val.len()).max(kept.lo + kept.val.len()) {
+                assert!((kept.at(r) - own.at(r)).abs() <= 1e-12 * peak, "DOF {d}, row {r}");
+            }
+        }
+        for &d in near_rear.iter().chain(&near_front) {
+            assert!(cache.missing(d), "DOF {d} dropped");
+            cache.ensure(d, &mut fb);
+            fresh.ensure(d, &mut fb);
+            assert_eq!(cache.get(d).val, fresh.get(d).val, "DOF {d} computed again");
+        }
+        // Eviction by x still sees the kept columns: behind x = 100 (DOFs < 200) they go.
+        cache.evict(100.0);
+        assert!(inside.iter().all(|&d| (d < 200) == cache.cols[d - 100].is_none()));
     }
 
     #[test]

@@ -111,6 +111,9 @@ pub struct WindowInfo {
     pub max_tail_coords: usize,
     /// Modes the tail's blocks left out after joining, their motion decayed (tail.rs, `prune`).
     pub modes_pruned: usize,
+    /// Unit-load columns kept across the window's jumps instead of computed again
+    /// (`ColumnCache::rebase`).
+    pub columns_kept_at_jumps: usize,
     /// The largest change the projection onto a tail block's basis made at a probe of its deck
     /// when it joined (value, rate or acceleration, over that probe's largest magnitude so far).
     pub tail_projection_error: f64,
@@ -412,6 +415,7 @@ impl<'a> WindowRun<'a> {
         self.info.factors_reused = s.reused;
         self.info.mode_sets_built = f.built;
         self.info.mode_sets_reused = f.reused;
+        self.info.columns_kept_at_jumps = self.shared.cache.kept_at_jumps;
         self.info.estimated_error =
             self.info.ahead_static_ratio.max(self.info.tail_projection_error).max(self.info.rear_cut_force_ratio);
         // The margins as run: the least seen (whole blocks: at least those asked for).
@@ -560,7 +564,7 @@ impl<'a> WindowRun<'a> {
         self.info.max_tail_coords = self.info.max_tail_coords.max(self.tail.coords());
         (self.b_lo, self.b_hi, self.lo, self.hi) = (nb_lo, nb_hi, nlo, nhi);
         self.info.max_window_dofs = self.info.max_window_dofs.max(nhi - nlo);
-        self.shared.cache.reset(nlo, nhi - nlo);
+        self.shared.cache.rebase(nlo, nhi - nlo);
         self.q.set(&nm, &self.u[nlo..nhi], &self.v[nlo..nhi], &self.a[nlo..nhi]);
         self.set_still();
         Ok(())
