@@ -87,6 +87,11 @@ def test_sixteen_spans_in_the_window_agree_with_the_full_model():
     # Tail blocks leave out modes as they decay (their steps then downdated, tail/system.rs), so the
     # comparison below covers that path too (measured: 2 181 modes left out).
     assert w["modes_pruned"] > 100
+    # The wheels' unit-load columns are carried across the jumps, not computed again at each one:
+    # about as many computed as the full model computes (measured 4 605 against 4 218 here, 1.09×;
+    # 18 796, 4.5×, when every jump computed them anew).
+    assert w["columns_kept_at_jumps"] > 10 * w["jumps"]
+    assert auto.info["columns_computed"] <= 1.25 * off.info["columns_computed"]
     assert off.attrs["window"]["used"] is False
     pa, po = dict(_peaks(auto.summary())), dict(_peaks(off.summary()))
     assert pa.keys() == po.keys() and len(po) >= 16 * 2 + 4
