@@ -82,19 +82,7 @@ impl ColumnCache {
     /// Drop every column and solve from now on for the rows off..off + rows (a moving window's
     /// factor, fe/stepper/window): the columns of another matrix.
     pub(super) fn reset(&mut self, off: usize, rows: usize) {
-        for c in self.cols.iter_mut() {
-            if let Some(c) = c.take() {
-                self.pool.push(c.val);
-            }
-        }
-        self.order.clear();
-        self.off = off;
-        self.cols.clear();
-        self.cols.resize_with(rows, || None);
-        self.cols.shrink_to_fit();
-        self.scratch.clear();
-        self.scratch.resize(rows, 0.0);
-        self.scratch.shrink_to_fit();
+        self.move_to(off, rows, |_, _| false);
     }
 
     /// Solve from now on for the rows off..off + rows (the moving window after a jump), keeping
@@ -112,15 +100,23 @@ impl ColumnCache {
     pub(super) fn rebase(&mut self, off: usize, rows: usize) {
         // Inside both the old rows and the new ones: a column that reached the old window's
         // cut was shaped by it (the rows beyond were held at zero), wherever the new one is.
-        let old_off = self.off;
-        let (lo, hi) = (off.max(old_off), (off + rows).min(old_off + self.scratch.len()));
+        let (lo, hi) = (off.max(self.off), (off + rows).min(self.off + self.scratch.len()));
         let (lo_ok, hi_ok) = (lo + KEEP_GUARD_ROWS, hi.saturating_sub(KEEP_GUARD_ROWS));
+        let inside =
+            |d: usize, c: &Column| c.lo >= lo_ok && c.lo + c.val.len() <= hi_ok && (off..off + rows).contains(&d);
+        self.kept_at_jumps += self.move_to(off, rows, inside);
+    }
+
+    /// Solve from now on for the rows off..off + rows, keeping the columns `keep(DOF, column)`
+    /// says (their DOFs among these rows); the others' buffers go to the pool. Returns how many
+    /// were kept.
+    fn move_to(&mut self, off: usize, rows: usize, keep: impl Fn(usize, &Column) -> bool) -> usize {
+        let old_off = self.off;
         let mut kept: Vec<(usize, Column)> = Vec::new();
         for (i, c) in self.cols.iter_mut().enumerate() {
             let Some(c) = c.take() else { continue };
-            let d = old_off + i;
-            if c.lo >= lo_ok && c.lo + c.val.len() <= hi_ok && d >= off && d < off + rows {
-                kept.push((d, c));
+            if keep(old_off + i, &c) {
+                kept.push((old_off + i, c));
             } else {
                 self.pool.push(c.val);
             }
@@ -133,11 +129,12 @@ impl ColumnCache {
         self.scratch.clear();
         self.scratch.resize(rows, 0.0);
         self.scratch.shrink_to_fit();
-        self.kept_at_jumps += kept.len();
+        let n = kept.len();
         for (d, c) in kept {
             self.order.push(Reverse((order_key(self.dof_x[d]), d)));
             self.cols[d - off] = Some(c);
         }
+        n
     }
 
     /// Whether DOF d is one of the rows the factor solves for and has no column yet.
