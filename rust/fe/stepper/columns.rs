@@ -17,8 +17,9 @@ pub(super) const PREFETCH: usize = 8;
 /// How far ahead (in surface elements) a batch looks for missing columns.
 const PREFETCH_ELEMENTS: usize = 16;
 /// A column kept across a jump of the moving window (`rebase`) ends at least this many rows
-/// inside the window's new ends: the rows next to a cut are those the jump changes (the rail
-/// node at the rear cut couples to the tail, the front cut's node to the block that entered).
+/// inside the window's old and new ends: a margin beyond the truncation, whose `tol` is what
+/// bounds the difference (the rows next to a cut are those the jump changes: the rail node at
+/// the rear cut couples to the tail, the front cut's node to the block that entered).
 const KEEP_GUARD_ROWS: usize = 2 * ROW_BLOCK;
 
 /// A column of K̂_I⁻¹ truncated to the window where it exceeds `tol` × its peak.
@@ -91,7 +92,9 @@ impl ColumnCache {
     /// new matrix differs from the old one only at the window's cuts (a block entered ahead,
     /// blocks left into the tail behind, the tail's coupling at the rear cut rows), where such
     /// a column is below `tol` × its peak (it was truncated before reaching them), so the new
-    /// matrix's column differs from it by rounding and `tol`-sized terms only. The others are
+    /// matrix's column differs from it by `tol`-sized terms (its rows' couplings to changed
+    /// rows, whatever the guard: at its ends it is within a few rows of `tol` × its peak) and
+    /// by what a factor reused by value differs (`SAME_REL`, blocks.rs). The others are
     /// dropped and computed again when a wheel needs them. Measured (the seed train at 80 km/h,
     /// one record in 10): on 16 × 30 m the columns computed 20 120 → 4 602 (the full model's
     /// 4 614), 15 947 kept over 33 jumps; on 64 × 30 m their solves and truncation 9.6 → 2.7 %
