@@ -96,6 +96,8 @@ struct Woodbury {
     w: DMatrix<f64>,
     n: usize,
     t: Vec<f64>,
+    /// The rows of each column of Z a correction applies (all of them unless `truncate`d).
+    rows: Vec<(usize, usize)>,
 }
 
 impl EffectiveFactor {
@@ -124,6 +126,17 @@ impl EffectiveFactor {
         let label = "the update's Woodbury matrix I + D Uᵀ K̂⁻¹ U";
         self.update = Some(Woodbury::new(n, update, 1.0, |x| self.solve_in_place(x), what, label)?);
         Ok(())
+    }
+
+    /// Apply the update's correction only where each of its columns K̂⁻¹ u_j exceeds `tol` ×
+    /// its peak. For a moving window (its tail's coupling at the rear cut) with the unit-load
+    /// columns' tolerance (`response_drop_tolerance`): a column decays away from the cut, so it
+    /// touches the rows nearest the cut only (measured on 16 × 30 m: 457–461 of 3 000–4 138);
+    /// what is left out is below `tol` of the correction, as the columns' own truncation.
+    pub fn truncate_update(&mut self, tol: f64) {
+        if let Some(wb) = &mut self.update {
+            wb.truncate(tol);
+        }
     }
 
     fn chol_n(&self) -> usize {
@@ -201,7 +214,20 @@ impl Woodbury {
         }
         let d = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(r, lr.terms.iter().map(|t| scale * t.d)));
         let w = g.lu().solve(&d).ok_or_else(|| TtbiError::Factorization(format!("{what}: {label} is singular")))?;
-        Ok(Woodbury { terms: lr.terms.clone(), z, w, n, t: vec![0.0; r] })
+        Ok(Woodbury { terms: lr.terms.clone(), z, w, n, t: vec![0.0; r], rows: vec![(0, n); r] })
+    }
+
+    /// Apply each column of Z only on the rows where it exceeds `tol` × its peak (the rest of
+    /// it is left out of every correction, as the unit-load columns are truncated).
+    fn truncate(&mut self, tol: f64) {
+        let n = self.n;
+        for (j, rows) in self.rows.iter_mut().enumerate() {
+            let zj = &self.z[j * n..(j + 1) * n];
+            let cut = tol * zj.iter().fold(0.0f64, |p, v| p.max(v.abs()));
+            let lo = zj.iter().position(|v| v.abs() > cut).unwrap_or(0);
+            let hi = zj.iter().rposition(|v| v.abs() > cut).map_or(0, |i| i + 1);
+            *rows = (lo, hi.max(lo));
+        }
     }
 
     /// y ← y − Z W (Uᵀ y) for lane m of k.
@@ -215,15 +241,16 @@ impl Woodbury {
             if s == 0.0 {
                 continue;
             }
-            let zj = &self.z[j * self.n..(j + 1) * self.n];
+            let (lo, hi) = self.rows[j];
+            let zj = &self.z[j * self.n + lo..j * self.n + hi];
             if k == 1 {
                 // (The same operations, contiguous: vectorised.)
-                for (yv, &zv) in y[..self.n].iter_mut().zip(zj) {
+                for (yv, &zv) in y[lo..hi].iter_mut().zip(zj) {
                     *yv -= zv * s;
                 }
                 continue;
             }
-            for (i, &zv) in zj.iter().enumerate() {
+            for (i, &zv) in (lo..hi).zip(zj) {
                 y[i * k + m] -= zv * s;
             }
         }
@@ -303,6 +330,57 @@ mod tests {
 
     /// `set_update` (a negative-definite rank-2 update, as a Schur complement is) against the
     /// dense inverse of the updated whole matrix; an empty update restores the plain solve.
+    /// A truncated update on a 200-row chain whose update sits at its first rows: the
+    /// correction touches only the rows where K̂⁻¹ u_j exceeds 1e-13 of its peak (fewer than
+    /// half), and the solve is the dense inverse's of the updated matrix to 1e-12 of its peak,
+    /// as the untruncated one is; right-hand sides far from the update, near it, and all over.
+    #[test]
+    fn a_truncated_update_solves_the_updated_matrix() {
+        let n = 200;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push((i, i, 4.0 + (i % 5) as f64 * 0.1));
+            if i + 1 < n {
+                t.push((i, i + 1, -1.0));
+                t.push((i + 1, i, -1.0));
+            }
+        }
+        let up = LowRank {
+            terms: vec![
+                Term { dofs: vec![0, 1], u: vec![0.8, 0.6], d: -0.9 },
+                Term { dofs: vec![0, 1], u: vec![-0.6, 0.8], d: -0.3 },
+            ],
+        };
+        let mut full = DMatrix::<f64>::zeros(n, n);
+        for &(i, j, v) in &t {
+            full[(i, j)] += v;
+        }
+        for tm in &up.terms {
+            for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
+                for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
+                    full[(i, j)] += tm.d * ui * uj;
+                }
+            }
+        }
+        let lu = full.lu();
+        let mut f = EffectiveFactor::new(n, &t, &LowRank::default(), 0.0, "test").unwrap();
+        f.set_update(&up, "test").unwrap();
+        f.truncate_update(1e-13);
+        let rows = &f.update.as_ref().unwrap().rows;
+        assert!(rows.iter().all(|&(lo, hi)| lo == 0 && hi > 10 && hi < n / 2), "{rows:?}");
+        let far: Vec<f64> = (0..n).map(|i| if i > 150 { 1.0 } else { 0.0 }).collect();
+        let near: Vec<f64> = (0..n).map(|i| if i < 5 { 1.0 } else { 0.0 }).collect();
+        let all: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        for b in [far, near, all] {
+            let exact = lu.solve(&nalgebra::DVector::from_column_slice(&b)).unwrap();
+            let mut x = b.clone();
+            f.solve_in_place(&mut x);
+            for i in 0..n {
+                assert!((x[i] - exact[i]).abs() < 1e-12 * exact.amax(), "{i}: {} vs {}", x[i], exact[i]);
+            }
+        }
+    }
+
     #[test]
     fn an_update_solves_the_updated_matrix() {
         let n = 8;

@@ -513,13 +513,23 @@ impl<'a> WindowRun<'a> {
             let p = &mut self.probes[dk];
             let all = p.funcs.iter().zip(p.scale.iter_mut()).zip(p.ext.iter_mut()).zip(p.recent.iter_mut());
             for ((((f, moving), s), e), r) in all {
-                let ap = |x: &[f64]| f.iter().map(|&(d, c)| c * x[d]).sum::<f64>();
-                let u = ap(&self.u);
+                let (u, v, a) = if *moving {
+                    // The three sums in one pass over the functional, each in its order from
+                    // −0.0 as `Iterator::sum` adds (the same bits as three passes).
+                    let (mut u, mut v, mut a) = (-0.0f64, -0.0f64, -0.0f64);
+                    for &(d, c) in f {
+                        u += c * self.u[d];
+                        v += c * self.v[d];
+                        a += c * self.a[d];
+                    }
+                    (u, v.abs(), a)
+                } else {
+                    (f.iter().map(|&(d, c)| c * self.u[d]).sum::<f64>(), 0.0, 0.0)
+                };
                 s[0] = s[0].max(u.abs());
                 r[0] = r[0].max(u.abs());
                 (e[0], e[1]) = (e[0].min(u), e[1].max(u));
                 if *moving {
-                    let (v, a) = (ap(&self.v).abs(), ap(&self.a));
                     s[1] = s[1].max(v);
                     s[2] = s[2].max(a.abs());
                     r[1] = r[1].max(v);
@@ -560,6 +570,7 @@ impl<'a> WindowRun<'a> {
         let inf = &self.model.infra;
         let update = self.tail.rebuild([&inf.k, &inf.m, &inf.c], &nm, nlo, nhi, [&self.u, &self.v, &self.a])?;
         self.shared.fact.set_update(&update, "the moving window coupled to its reduced tail")?;
+        self.shared.fact.truncate_update(self.model.spec.solver.response_drop_tolerance);
         self.tail_changes();
         self.info.max_tail_coords = self.info.max_tail_coords.max(self.tail.coords());
         (self.b_lo, self.b_hi, self.lo, self.hi) = (nb_lo, nb_hi, nlo, nhi);
