@@ -123,6 +123,7 @@ class WindowReport(TypedDict):
     max_modes_kept: int
     max_tail_coords: int
     modes_pruned: int
+    columns_kept_at_jumps: int
 
 
 class RunRecords(_RunRecordsBase, total=False):
