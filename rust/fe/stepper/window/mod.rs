@@ -504,42 +504,6 @@ impl<'a> WindowRun<'a> {
         self.kernel.apply_all(crate::fe::simd::isa(), 0, &mut self.rhs, 1, &cols, &self.coef);
     }
 
-    /// The largest magnitudes so far (and since the last drop check) of the probes of the decks
-    /// in the window and in the tail.
-    fn track_scales(&mut self) {
-        let tail = self.tail.blocks.iter().map(|j| j.block);
-        for b in tail.chain(self.b_lo..self.b_hi) {
-            let Some(dk) = self.blocks.deck[b] else { continue };
-            let p = &mut self.probes[dk];
-            let all = p.funcs.iter().zip(p.scale.iter_mut()).zip(p.ext.iter_mut()).zip(p.recent.iter_mut());
-            for ((((f, moving), s), e), r) in all {
-                let (u, v, a) = if *moving {
-                    // The three sums in one pass over the functional, each in its order from
-                    // −0.0 as `Iterator::sum` adds (the same bits as three passes).
-                    let (mut u, mut v, mut a) = (-0.0f64, -0.0f64, -0.0f64);
-                    for &(d, c) in f {
-                        u += c * self.u[d];
-                        v += c * self.v[d];
-                        a += c * self.a[d];
-                    }
-                    (u, v.abs(), a)
-                } else {
-                    (f.iter().map(|&(d, c)| c * self.u[d]).sum::<f64>(), 0.0, 0.0)
-                };
-                s[0] = s[0].max(u.abs());
-                r[0] = r[0].max(u.abs());
-                (e[0], e[1]) = (e[0].min(u), e[1].max(u));
-                if *moving {
-                    s[1] = s[1].max(v);
-                    s[2] = s[2].max(a.abs());
-                    r[1] = r[1].max(v);
-                    r[2] = r[2].max(a.abs());
-                    (e[2], e[3]) = (e[2].min(a), e[3].max(a));
-                }
-            }
-        }
-    }
-
     /// Move the window to blocks nb_lo..nb_hi: a quiet block at the tail's far end is dropped,
     /// blocks behind the window join the tail, blocks ahead enter at rest; the window's system
     /// is found or built, and updated by the tail's coupling.
