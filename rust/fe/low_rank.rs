@@ -261,6 +261,25 @@ impl Woodbury {
 mod tests {
     use super::*;
 
+    /// The whole matrix typed densely: the sparse triplets plus each low-rank part, scaled
+    /// (the tests' reference, independent of the factor and the Woodbury correction).
+    fn dense(n: usize, t: &[(usize, usize, f64)], parts: &[(&LowRank, f64)]) -> DMatrix<f64> {
+        let mut full = DMatrix::<f64>::zeros(n, n);
+        for &(i, j, v) in t {
+            full[(i, j)] += v;
+        }
+        for &(lr, scale) in parts {
+            for tm in &lr.terms {
+                for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
+                    for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
+                        full[(i, j)] += scale * tm.d * ui * uj;
+                    }
+                }
+            }
+        }
+        full
+    }
+
     /// A small SPD tridiagonal K̂_s plus a low-rank part: the corrected solve against the dense
     /// inverse of the whole matrix (nalgebra LU), one lane and interleaved.
     #[test]
@@ -282,17 +301,7 @@ mod tests {
             ],
         };
         let a1 = 1.7;
-        let mut full = DMatrix::<f64>::zeros(n, n);
-        for &(i, j, v) in &t {
-            full[(i, j)] += v;
-        }
-        for tm in &lr.terms {
-            for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
-                for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
-                    full[(i, j)] += a1 * tm.d * ui * uj;
-                }
-            }
-        }
+        let full = dense(n, &t, &[(&lr, a1)]);
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
         let exact = full.clone().lu().solve(&nalgebra::DVector::from_column_slice(&b)).unwrap();
         let mut f = EffectiveFactor::new(n, &t, &lr, a1, "test").unwrap();
@@ -351,17 +360,7 @@ mod tests {
                 Term { dofs: vec![0, 1], u: vec![-0.6, 0.8], d: -0.3 },
             ],
         };
-        let mut full = DMatrix::<f64>::zeros(n, n);
-        for &(i, j, v) in &t {
-            full[(i, j)] += v;
-        }
-        for tm in &up.terms {
-            for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
-                for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
-                    full[(i, j)] += tm.d * ui * uj;
-                }
-            }
-        }
+        let full = dense(n, &t, &[(&up, 1.0)]);
         let lu = full.lu();
         let mut f = EffectiveFactor::new(n, &t, &LowRank::default(), 0.0, "test").unwrap();
         f.set_update(&up, "test").unwrap();
@@ -400,17 +399,7 @@ mod tests {
             ],
         };
         let a1 = 0.7;
-        let mut full = DMatrix::<f64>::zeros(n, n);
-        for &(i, j, v) in &t {
-            full[(i, j)] += v;
-        }
-        for (tm, s) in lr.terms.iter().map(|x| (x, a1)).chain(up.terms.iter().map(|x| (x, 1.0))) {
-            for (&i, &ui) in tm.dofs.iter().zip(&tm.u) {
-                for (&j, &uj) in tm.dofs.iter().zip(&tm.u) {
-                    full[(i, j)] += s * tm.d * ui * uj;
-                }
-            }
-        }
+        let full = dense(n, &t, &[(&lr, a1), (&up, 1.0)]);
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos()).collect();
         let exact = full.lu().solve(&nalgebra::DVector::from_column_slice(&b)).unwrap();
         let mut f = EffectiveFactor::new(n, &t, &lr, a1, "test").unwrap();
