@@ -103,7 +103,19 @@ struct Woodbury {
 impl EffectiveFactor {
     /// Factor K̂_s (`triplets`, order n) and prepare the correction for a1 · `low_rank`.
     pub fn new(n: usize, triplets: &[(usize, usize, f64)], low_rank: &LowRank, a1: f64, what: &str) -> Result<Self> {
-        let mut chol = Cholesky::factor(n, triplets, what)?;
+        Self::ordered(n, triplets, None, low_rank, a1, what)
+    }
+
+    /// `new` with K̂_s's rows factored in `order` (`Cholesky::factor_ordered`; None: AMD's).
+    pub fn ordered(
+        n: usize,
+        triplets: &[(usize, usize, f64)],
+        order: Option<&[usize]>,
+        low_rank: &LowRank,
+        a1: f64,
+        what: &str,
+    ) -> Result<Self> {
+        let mut chol = Cholesky::factor_ordered(n, triplets, order, what)?;
         let woodbury = if low_rank.is_empty() {
             None
         } else {

@@ -21,4 +21,5 @@ pub mod statics;
 pub mod step_solve;
 pub mod stepper;
 pub mod substitution_order;
+pub mod two_chains;
 pub mod vehicle;

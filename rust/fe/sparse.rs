@@ -41,6 +41,17 @@ impl Cholesky {
     /// Factor the symmetric positive definite matrix given by triplets (duplicates summed).
     /// `what` names the matrix in error messages.
     pub fn factor(n: usize, triplets: &[(usize, usize, f64)], what: &str) -> Result<Cholesky> {
+        Self::factor_ordered(n, triplets, None, what)
+    }
+
+    /// `factor` with the rows in `order` (position → row, a permutation of 0..n) instead of AMD's
+    /// (two_chains.rs: a moving window's).
+    pub fn factor_ordered(
+        n: usize,
+        triplets: &[(usize, usize, f64)],
+        order: Option<&[usize]>,
+        what: &str,
+    ) -> Result<Cholesky> {
         // Lower triangle only (faer reads the side it is told).
         let t: Vec<Triplet<usize, usize, f64>> =
             triplets.iter().filter(|(i, j, _)| i >= j).map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
@@ -50,7 +61,28 @@ impl Cholesky {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
         };
-        let symbolic = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
+        let inverse = match order {
+            None => Vec::new(),
+            Some(o) => {
+                let mut inv = vec![usize::MAX; n];
+                for (p, &r) in o.iter().enumerate() {
+                    if r < n && inv[r] == usize::MAX {
+                        inv[r] = p;
+                    }
+                }
+                if o.len() != n || inv.contains(&usize::MAX) {
+                    return Err(TtbiError::Factorization(format!(
+                        "{what}: the order given is not a permutation of 0..{n}"
+                    )));
+                }
+                inv
+            }
+        };
+        let ordering = match order {
+            None => SymmetricOrdering::Amd,
+            Some(o) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(o, &inverse, n)),
+        };
+        let symbolic = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
             .map_err(|e| TtbiError::Factorization(format!("{what}: symbolic analysis: {e:?}")))?;
         let mut values = vec![0.0; symbolic.len_val()];
         let par = Par::Seq;
@@ -309,6 +341,39 @@ mod tests {
         });
         let bad = vec![(0, 0, -1.0)];
         assert!(Cholesky::factor(1, &bad, "bad").is_err());
+    }
+
+    #[test]
+    fn a_factor_in_a_given_order_solves_the_system_and_keeps_the_order() {
+        // A pentadiagonal SPD matrix, in the order of two_chains.rs (and a reversed one): the
+        // residual of the solution, and the permutation the factor reports is the one given.
+        let n = 1200;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push((i, i, 6.0 + (i % 5) as f64));
+            for (d, v) in [(1, -1.5), (2, -0.7)] {
+                if i >= d {
+                    t.push((i, i - d, v));
+                    t.push((i - d, i, v));
+                }
+            }
+        }
+        let two = crate::fe::two_chains::two_chains(n, t.iter().map(|&(i, j, _)| (i, j)), 8).unwrap();
+        let rev: Vec<usize> = (0..n).rev().collect();
+        for order in [two, rev] {
+            let mut ch = Cholesky::factor_ordered(n, &t, Some(&order), "ordered").unwrap();
+            assert_eq!(ch.parts().3, &order[..]);
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
+            let mut x = b.clone();
+            ch.solve_in_place(&mut x);
+            let mut r = b.clone();
+            for &(i, j, v) in &t {
+                r[i] -= v * x[j];
+            }
+            assert!(r.iter().all(|e| e.abs() < 1e-12), "residual");
+        }
+        let not_a_permutation: Vec<usize> = (0..n).map(|i| i / 2).collect();
+        assert!(Cholesky::factor_ordered(n, &t, Some(&not_a_permutation), "bad order").is_err());
     }
 }
 
