@@ -10,7 +10,10 @@
 //!
 //! Then the moving window's line table (issue 33): the seed train at 80 km/h over n × 30 m
 //! (smooth track, one record every 100 steps), solver.window = "auto", the time per step at each
-//! n and its ratio to the 4-span line's, measured in this one process.
+//! n and its ratio to the 4-span line's, measured in this one process; and the window's step
+//! solve (window/solve.rs: its factor in two chains and the gather inside the substitution)
+//! against the previous release's (AMD's order, the gather, then faer's solve), the two
+//! alternately in this process over 16 and 64 spans, best of three each.
 //!
 //!     cargo bench --bench stepper            # full run
 //!     TTBI_BENCH_ONLY=window cargo bench --bench stepper   # the moving window's line table alone
@@ -20,7 +23,7 @@ use std::time::{Duration, Instant};
 use criterion::Criterion;
 
 use _core::fe::baseline::{rebuild_step_seconds, solve_seconds};
-use _core::fe::stepper::{run, run_ensemble, run_with_window, WindowMode};
+use _core::fe::stepper::{run, run_ensemble, run_with_window, run_with_window_solved, WindowMode, WindowSolve};
 use _core::{Model, ModelSpec};
 
 const CASES: &[&str] = &[
@@ -147,6 +150,7 @@ fn main() {
     if std::env::var("TTBI_BENCH_ONLY").as_deref() == Ok("window") {
         println!("{}", machine());
         window_table(full);
+        window_solve_table(full);
         return;
     }
     let mut c = Criterion::default()
@@ -210,6 +214,28 @@ fn main() {
     }
     ensemble_table(full);
     window_table(full);
+    window_solve_table(full);
+}
+
+/// The window's step solve against the previous release's, in this process: each line run
+/// with each alternately, three rounds, the best passage of each (one record in 100).
+fn window_solve_table(full: bool) {
+    println!("\nthe window's step solve: two chains and the walk against AMD's order and two passes, alternately:");
+    println!("{:>6} {:>14} {:>14} {:>8}", "spans", "two passes s", "walk s", "ratio");
+    for n in [16, 64] {
+        let model = line(n);
+        let limit = if full { usize::MAX } else { 256 };
+        let mut best = [f64::INFINITY; 2];
+        for _ in 0..if full { 3 } else { 1 } {
+            for (b, how) in best.iter_mut().zip([WindowSolve::TwoPasses, WindowSolve::Walk]) {
+                let t0 = Instant::now();
+                let out = run_with_window_solved(&model, false, WindowMode::Auto, how, &mut |s, _| s < limit);
+                *b = b.min(t0.elapsed().as_secs_f64());
+                assert!(!full || out.is_ok_and(|o| o.window.is_some_and(|w| w.used)), "the window runs the line");
+            }
+        }
+        println!("{:>6} {:>14.3} {:>14.3} {:>7.3}x", n, best[0], best[1], best[1] / best[0]);
+    }
 }
 
 /// The seed passage at 80 km/h over n × 30 m simply supported spans, smooth, a midspan section

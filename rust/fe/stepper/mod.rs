@@ -29,8 +29,8 @@ pub use groups::{groups, run_many, InfraFingerprint};
 pub use lockstep::Ensemble;
 pub use peaks::{Motion, Peaks, Range, Sampled};
 pub use window::{
-    run_many_with_window, run_with_window, run_with_window_streamed, WindowInfo, WindowMode, DEFAULT_AHEAD_M,
-    DEFAULT_BEHIND_M, MIN_MARGIN_M,
+    run_many_with_window, run_with_window, run_with_window_solved, run_with_window_streamed, WindowInfo, WindowMode,
+    WindowSolve, DEFAULT_AHEAD_M, DEFAULT_BEHIND_M, MIN_MARGIN_M,
 };
 
 use crate::error::{Result, TtbiError};

@@ -21,6 +21,7 @@ mod basis_tests;
 mod blocks;
 mod many;
 mod rear;
+mod solve;
 mod still;
 mod streamed;
 mod tail;
@@ -36,6 +37,8 @@ use std::rc::Rc;
 
 use basis::Reduced;
 use blocks::{restrict, restrict_low_rank, Blocks, Cache, Signature};
+pub use solve::WindowSolve;
+use solve::{build_system, FusedSolve};
 use tail::Tail;
 
 use super::columns::ColumnCache;
@@ -49,6 +52,7 @@ use crate::fe::low_rank::{EffectiveFactor, LowRank};
 use crate::fe::model::Model;
 use crate::fe::newmark::{Newmark, NewmarkRhs, Predictors, StateMut};
 use crate::fe::recorder::StateView;
+use crate::fe::step_solve::StepSolve;
 
 /// Default margin ahead (m): the window's front block starts at least this far beyond the far
 /// end of the deck the front axle is on (beyond the front axle on the track before the first
@@ -131,8 +135,21 @@ pub struct WindowInfo {
 /// Run one model, with a moving window when `mode` asks for one and the model allows it
 /// (else the full model, the same run as `stepper::run`, and the info says why).
 pub fn run_with_window(model: &Model, full_field: bool, mode: WindowMode, progress: Progress) -> Result<RunOutput> {
+    run_with_window_solved(model, full_field, mode, WindowSolve::default(), progress)
+}
+
+/// `run_with_window` with the window's step solved as `how` says (benches/stepper.rs times
+/// the default against the previous release's in one process).
+#[doc(hidden)]
+pub fn run_with_window_solved(
+    model: &Model,
+    full_field: bool,
+    mode: WindowMode,
+    how: WindowSolve,
+    progress: Progress,
+) -> Result<RunOutput> {
     match plan(model, full_field, mode)? {
-        Plan::Window(b, ahead_m, behind_m) => WindowRun::new(model, b, ahead_m, behind_m)?.run(progress),
+        Plan::Window(b, ahead_m, behind_m) => WindowRun::new(model, b, ahead_m, behind_m, how)?.run(progress),
         Plan::Full(note) => full(model, full_field, progress, note),
     }
 }
@@ -212,10 +229,12 @@ fn pays(model: &Model, b: &Blocks, ahead_m: f64, behind_m: f64) -> bool {
     b.len() > 2 && line >= train_extent(model) + ahead_m + behind_m + (2.0 + AUTO_SPARE_DECKS) * longest
 }
 
-/// The window's system on DOFs lo..hi: K̂ factored, and the Newmark right-hand side.
+/// The window's system on DOFs lo..hi: K̂ factored, the Newmark right-hand side, and the two
+/// in one walk (solve.rs; None when its indices do not fit).
 struct System {
     fact: Option<EffectiveFactor>,
     rhs: Option<NewmarkRhs>,
+    walk: Option<StepSolve>,
 }
 
 /// A deck's probes: its functionals (global DOFs) and their largest magnitudes so far.
@@ -248,6 +267,9 @@ struct WindowRun<'a> {
     hi: usize,
     systems: Cache<System>,
     current: usize,
+    /// The current system's step solve (taken out of `systems` with its factor).
+    fused: FusedSolve,
+    how: WindowSolve,
     bases: Cache<Rc<Reduced>>,
     tail: Tail,
     /// The largest force (N) the cut at the tail's far end carried since the last drop check,
@@ -276,17 +298,8 @@ fn restricted(model: &Model, lo: usize, hi: usize) -> Result<(Csc, Csc, Csc, Low
     Ok((k, m, c, lr, sig))
 }
 
-fn build_system(nm: &Newmark, k: &Csc, m: &Csc, c: &Csc, lr: &LowRank) -> Result<System> {
-    let mut t = k.triplets();
-    t.extend(m.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a0 * v)));
-    t.extend(c.triplets().into_iter().map(|(i, j, v)| (i, j, nm.a1 * v)));
-    let fact = EffectiveFactor::new(k.n, &t, lr, nm.a1, "the moving window's effective matrix K + a0 M + a1 C")?;
-    let rhs = NewmarkRhs::new(m, c).with_low_rank(lr.clone());
-    Ok(System { fact: Some(fact), rhs: Some(rhs) })
-}
-
 impl<'a> WindowRun<'a> {
-    fn new(model: &'a Model, blocks: Blocks, ahead_m: f64, behind_m: f64) -> Result<WindowRun<'a>> {
+    fn new(model: &'a Model, blocks: Blocks, ahead_m: f64, behind_m: f64, how: WindowSolve) -> Result<WindowRun<'a>> {
         let t0 = Instant::now();
         let nm = newmark_of(model);
         let n = model.n_dof();
@@ -295,9 +308,10 @@ impl<'a> WindowRun<'a> {
         let (lo, hi) = blocks.dofs(b_lo, b_hi);
         let (k, m, c, lr, sig) = restricted(model, lo, hi)?;
         let mut systems = Cache::new();
-        let current = systems.index_or(sig, || build_system(&nm, &k, &m, &c, &lr))?;
+        let current = systems.index_or(sig, || build_system(&nm, &k, &m, &c, &lr, how))?;
         let sys = systems.get_mut(current);
         let (fact, rhs_op) = (sys.fact.take().expect("built"), sys.rhs.take().expect("built"));
+        let fused = FusedSolve::new(sys.walk.take());
         let mut cache = ColumnCache::new(&model.layout.dof_x, model.spec.solver.response_drop_tolerance);
         cache.reset(lo, hi - lo);
         let mut shared = Shared {
@@ -376,6 +390,8 @@ impl<'a> WindowRun<'a> {
             hi,
             systems,
             current,
+            fused,
+            how,
             bases: Cache::new(),
             tail: Tail::default(),
             far_cut_recent: 0.0,
@@ -441,10 +457,7 @@ impl<'a> WindowRun<'a> {
         let x_front = self.model.layout.front_axle_x0 + self.model.spec.speed_mps * t;
         self.ahead_seen = self.ahead_seen.min(self.blocks.x1[self.b_hi - 1] - x_front);
         let (lo, hi) = (self.lo, self.hi);
-        self.shared.rhs_op.gather_predictors(&self.q, 1, &mut self.rhs[lo..hi]);
-        self.tail.condense(&self.q, &mut self.rhs[lo..hi]);
-        self.member.load(t, &mut self.rhs, 1, 0);
-        self.shared.fact.solve_in_place(&mut self.rhs[lo..hi]);
+        self.solve_step(t);
         {
             let Shared { cache, fact, flex, .. } = &mut self.shared;
             flex.invalidate();
@@ -519,15 +532,17 @@ impl<'a> WindowRun<'a> {
         }
         let (k, m, c, lr, sig) = restricted(self.model, nlo, nhi)?;
         let nm = self.nm;
-        let idx = self.systems.index_or(sig, || build_system(&nm, &k, &m, &c, &lr))?;
+        let how = self.how;
+        let idx = self.systems.index_or(sig, || build_system(&nm, &k, &m, &c, &lr, how))?;
         if idx != self.current {
             let sys = self.systems.get_mut(idx);
             let (fact, rhs) =
                 (sys.fact.take().expect("an entry not in use"), sys.rhs.take().expect("an entry not in use"));
             let old_fact = std::mem::replace(&mut self.shared.fact, fact);
             let old_rhs = std::mem::replace(&mut self.shared.rhs_op, rhs);
+            let old_walk = std::mem::replace(&mut self.fused.walk, sys.walk.take());
             let prev = self.systems.get_mut(self.current);
-            (prev.fact, prev.rhs) = (Some(old_fact), Some(old_rhs));
+            (prev.fact, prev.rhs, prev.walk) = (Some(old_fact), Some(old_rhs), old_walk);
             self.current = idx;
         }
         self.current = self.systems.keep_recent(SYSTEMS_KEPT, self.current);

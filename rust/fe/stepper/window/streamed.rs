@@ -2,7 +2,7 @@
 //! `run_with_window` (window::plan, the one rule), the window or the full model stepped the
 //! same way, only the records handed to a sink a chunk at a time instead of held, so that the
 //! run's memory does not grow with the records it makes.
-use super::{plan, Plan, WindowInfo, WindowMode, WindowRun};
+use super::{plan, Plan, WindowInfo, WindowMode, WindowRun, WindowSolve};
 use crate::error::Result;
 use crate::fe::model::Model;
 use crate::fe::recorder::Sink;
@@ -20,7 +20,7 @@ pub fn run_with_window_streamed<'a>(
 ) -> Result<RunOutput> {
     match plan(model, full_field, mode)? {
         Plan::Window(b, ahead_m, behind_m) => {
-            let mut run = WindowRun::new(model, b, ahead_m, behind_m)?;
+            let mut run = WindowRun::new(model, b, ahead_m, behind_m, WindowSolve::default())?;
             run.member.stream_to(sink)?;
             run.run(progress)
         }

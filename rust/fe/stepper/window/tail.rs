@@ -320,18 +320,20 @@ impl Tail {
 
     /// Before the window's solve: the tail's right-hand side (its own and the coupling to the
     /// window's predictors `qw`), y_t = Â_t⁻¹ r_t, and the window's right-hand side `rw` (window
-    /// rows) condensed: + M_wt q₁ + C_wt q₂ of the tail − Â_wt y_t.
-    pub(super) fn condense(&mut self, qw: &Predictors, rw: &mut [f64]) {
+    /// rows) condensed: + M_wt q₁ + C_wt q₂ of the tail − Â_wt y_t, as terms `add(row, v)`
+    /// (rw[row] += v, in this order: the window's step solve takes them as its loads).
+    pub(super) fn condense(&mut self, qw: &Predictors, mut add: impl FnMut(usize, f64)) {
         let Some(sys) = &mut self.sys else { return };
         self.rhs.iter_mut().for_each(|x| *x = 0.0);
         for &(rw_i, jt, _, m, c) in &self.wt {
             self.rhs[jt] += m * qw.q1[rw_i] + c * qw.q2[rw_i];
-            rw[rw_i] += m * self.q.q1[jt] + c * self.q.q2[jt];
+            add(rw_i, m * self.q.q1[jt] + c * self.q.q2[jt]);
         }
         sys.gather_solve(&self.q.q1, &self.q.q2, &mut self.rhs);
         let (a0, a1) = self.a01;
         for &(rw_i, jt, k, m, c) in &self.wt {
-            rw[rw_i] -= (k + a0 * m + a1 * c) * self.rhs[jt];
+            // (x + (−w) is x − w exactly.)
+            add(rw_i, -((k + a0 * m + a1 * c) * self.rhs[jt]));
         }
     }
 

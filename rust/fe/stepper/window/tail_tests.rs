@@ -89,7 +89,7 @@ fn every_mode_kept_the_tail_and_window_step_as_the_whole_system() {
         (u, a) = (un, an);
 
         op.gather_predictors(&q, 1, &mut rhs);
-        tail.condense(&q, &mut rhs);
+        tail.condense(&q, |i, v| rhs[i] += v);
         fact.solve_in_place(&mut rhs);
         assert!(tail.advance(&nm, &rhs, &mut ug, &mut vg, &mut ag));
         let st = StateMut { u: &mut ug[lo..hi], v: &mut vg[lo..hi], a: &mut ag[lo..hi] };
