@@ -222,7 +222,9 @@ fn main() {
 fn window_solve_table(full: bool) {
     println!("\nthe window's step solve: two chains and the walk against AMD's order and two passes, alternately:");
     println!("{:>6} {:>14} {:>14} {:>8}", "spans", "two passes s", "walk s", "ratio");
-    for n in [16, 64] {
+    // (The smoke run: 16 spans only, 256 steps; a debug build takes half a minute for 64.)
+    let spans: &[usize] = if full { &[16, 64] } else { &[16] };
+    for &n in spans {
         let model = line(n);
         let limit = if full { usize::MAX } else { 256 };
         let mut best = [f64::INFINITY; 2];
