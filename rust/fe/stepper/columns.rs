@@ -7,6 +7,8 @@ use std::collections::BinaryHeap;
 use crate::fe::correction::ROW_BLOCK;
 use crate::fe::layout::SurfaceElement;
 use crate::fe::low_rank::EffectiveFactor;
+use crate::fe::newmark::Predictors;
+use crate::fe::step_solve::StepSolve;
 
 /// Columns computed together, as the lanes of one multi-right-hand-side solve, when a wheel
 /// reaches a rail DOF without one: that DOF's and the next missing ones ahead along the running
@@ -21,6 +23,42 @@ const PREFETCH_ELEMENTS: usize = 16;
 /// bounds the difference (the rows next to a cut are those the jump changes: the rail node at
 /// the rear cut couples to the tail, the front cut's node to the block that entered).
 const KEEP_GUARD_ROWS: usize = 2 * ROW_BLOCK;
+
+/// Columns a step solve computes as its further lanes (step_solve.rs) ahead of the front wheel
+/// (a run alone, the moving window): their DOFs, their rows in the factor's numbering, values.
+#[derive(Default)]
+pub(super) struct LanesAhead {
+    pub(super) dofs: Vec<usize>,
+    rows: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl LanesAhead {
+    /// x = K̂⁻¹ (the walk's right-hand side) on the factor's rows (DOFs off..), and the columns
+    /// of `dofs` as lanes of the same walk, kept in `cache`: the walk solves with K̂'s sparse
+    /// part, the low-rank part's correction after it (`EffectiveFactor::correct`).
+    pub(super) fn solve(
+        &mut self,
+        walk: &mut StepSolve,
+        fact: &mut EffectiveFactor,
+        cache: &mut ColumnCache,
+        q: &Predictors,
+        x: &mut [f64],
+        off: usize,
+    ) {
+        if self.dofs.is_empty() {
+            walk.solve(q, x);
+            fact.correct(x, 1);
+            return;
+        }
+        self.rows.clear();
+        self.rows.extend(self.dofs.iter().map(|&d| d - off));
+        walk.solve_and_columns(q, x, &self.rows, &mut self.vals);
+        fact.correct(x, 1);
+        fact.correct(&mut self.vals, self.dofs.len());
+        cache.store(&self.dofs, &self.vals);
+    }
+}
 
 /// A column of K̂_I⁻¹ truncated to the window where it exceeds `tol` × its peak.
 pub(super) struct Column {

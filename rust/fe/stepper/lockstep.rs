@@ -5,7 +5,7 @@
 //! predictors, and the batched contact correction.
 use std::time::Instant;
 
-use super::columns::ColumnCache;
+use super::columns::{ColumnCache, LanesAhead};
 use super::flexibility::Flexibility;
 use super::groups::InfraFingerprint;
 use super::member::{InfraContact, LaneRef, Member};
@@ -142,9 +142,8 @@ pub struct Ensemble<'a> {
     /// The step solve with the gather inside (a run alone), built when first needed.
     fused: Option<StepSolve>,
     fused_tried: bool,
-    /// Columns computed ahead of the front wheel by this step's solve, and their values.
-    ahead: Vec<usize>,
-    ahead_cols: Vec<f64>,
+    /// Columns computed ahead of the front wheel by this step's solve.
+    ahead: LanesAhead,
 }
 
 impl<'a> Ensemble<'a> {
@@ -199,8 +198,7 @@ impl<'a> Ensemble<'a> {
             runs: Vec::new(),
             fused: None,
             fused_tried: false,
-            ahead: Vec::new(),
-            ahead_cols: Vec::new(),
+            ahead: LanesAhead::default(),
         })
     }
 
@@ -298,17 +296,9 @@ impl<'a> Ensemble<'a> {
             self.members[0].prescribed(t, |d, s| fused.load(d, s));
             // A column the front wheel will need, as a further lane of this solve: about 1.1 µs
             // against about 7 µs as one of a batch of 8 (2 solves) on the seed case.
-            self.members[0].columns_ahead(&self.shared.cache, 1, &mut self.ahead);
-            // (The fused walk solves with K̂'s sparse part: a low-rank part's correction after it.)
-            if self.ahead.is_empty() {
-                fused.solve(&self.q, &mut self.rhs);
-                self.shared.fact.correct(&mut self.rhs, 1);
-            } else {
-                fused.solve_and_columns(&self.q, &mut self.rhs, &self.ahead, &mut self.ahead_cols);
-                self.shared.fact.correct(&mut self.rhs, 1);
-                self.shared.fact.correct(&mut self.ahead_cols, self.ahead.len());
-                self.shared.cache.store(&self.ahead, &self.ahead_cols);
-            }
+            self.members[0].columns_ahead(&self.shared.cache, 1, &mut self.ahead.dofs);
+            let Shared { fact, cache, .. } = &mut self.shared;
+            self.ahead.solve(fused, fact, cache, &self.q, &mut self.rhs, 0);
         } else {
             self.shared.rhs_op.gather_predictors(&self.q, k, &mut self.rhs);
             for (s, &m) in self.members.iter_mut().zip(&self.lanes) {

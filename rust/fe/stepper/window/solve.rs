@@ -19,12 +19,13 @@
 //! one alternately, best of three (`TTBI_BENCH_ONLY=window cargo bench --bench stepper`, fast
 //! profile, load 1.3): the seed train at 80 km/h over 16 × 30 m 3.17 → 2.63 s (0.83×), over
 //! 64 × 30 m 10.56 → 9.73 s (0.92×).
-use super::{System, WindowRun};
+use super::{Shared, System, WindowRun};
 use crate::error::Result;
 use crate::fe::assembly::Csc;
 use crate::fe::low_rank::{EffectiveFactor, LowRank};
 use crate::fe::newmark::{Newmark, NewmarkRhs};
 use crate::fe::step_solve::StepSolve;
+use crate::fe::stepper::columns::LanesAhead;
 use crate::fe::two_chains::two_chains;
 
 /// The most rows the window's factor takes as the separator of its two chains (two_chains.rs:
@@ -65,10 +66,8 @@ pub(super) struct FusedSolve {
     /// No columns as lanes (the test's comparison: a column prefetched before a jump is the
     /// old window's, kept by `ColumnCache::rebase`, where the two passes compute it after).
     pub(super) no_lanes: bool,
-    /// Columns computed ahead of the front wheel (global DOFs, window rows) and their values.
-    ahead: Vec<usize>,
-    rows: Vec<usize>,
-    cols: Vec<f64>,
+    /// Columns computed ahead of the front wheel.
+    ahead: LanesAhead,
 }
 
 impl FusedSolve {
@@ -82,7 +81,7 @@ impl WindowRun<'_> {
     /// This step's u* over the window, into rhs[lo..hi].
     pub(super) fn solve_step(&mut self, t: f64) {
         let (lo, hi) = (self.lo, self.hi);
-        let FusedSolve { walk, no_lanes, ahead, rows, cols } = &mut self.fused;
+        let FusedSolve { walk, no_lanes, ahead } = &mut self.fused;
         let Some(walk) = walk.as_mut() else {
             let rw = &mut self.rhs[lo..hi];
             self.shared.rhs_op.gather_predictors(&self.q, 1, rw);
@@ -100,19 +99,9 @@ impl WindowRun<'_> {
                 walk.load(d - lo, s)
             }
         });
-        self.member.columns_ahead(&self.shared.cache, if *no_lanes { 0 } else { 1 }, ahead);
-        let x = &mut self.rhs[lo..hi];
-        if ahead.is_empty() {
-            walk.solve(&self.q, x);
-            self.shared.fact.correct(x, 1);
-        } else {
-            rows.clear();
-            rows.extend(ahead.iter().map(|&d| d - lo));
-            walk.solve_and_columns(&self.q, x, rows, cols);
-            self.shared.fact.correct(x, 1);
-            self.shared.fact.correct(cols, ahead.len());
-            self.shared.cache.store(ahead, cols);
-        }
+        self.member.columns_ahead(&self.shared.cache, if *no_lanes { 0 } else { 1 }, &mut ahead.dofs);
+        let Shared { fact, cache, .. } = &mut self.shared;
+        ahead.solve(walk, fact, cache, &self.q, &mut self.rhs[lo..hi], lo);
     }
 }
 
